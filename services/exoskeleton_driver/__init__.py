@@ -1,0 +1,1 @@
+"""The exoskeleton_driver service."""

@@ -1,0 +1,1 @@
+"""The force_mapper service."""
