@@ -1,0 +1,455 @@
+"""Every wire message: typed schema, version, msgpack encoding and validated decoding.
+
+A message is a msgpack *map* (so any msgpack library in any language can read it) holding
+the schema version ``v``, a sequence number ``seq``, the publish wall-clock time ``t_ns``
+(int, ns since the epoch) and ``src_t_ns``, the capture time of the operator sample it
+derives from. Units: angles rad, lengths m, forces N, quaternions ``[w, x, y, z]``.
+
+Decoding validates types, lengths, finiteness, unit quaternions, ranges and the version;
+anything wrong raises :class:`MessageError`, which names the field and the reason. No
+other exception escapes :func:`decode`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
+
+import msgpack
+import numpy as np
+
+SCHEMA_VERSION = 1
+QUAT_NORM_TOLERANCE = 1e-3  # |‖q‖ − 1| allowed for a "unit" quaternion (float32 IMUs)
+
+HAND_TARGET_DOF = 23  # hand joints owned by the hand mapper (all but the 2 wrist joints)
+ARM_TARGET_DOF = 9  # iiwa_joint_1..7 + wrist_pitch, wrist_yaw
+ROBOT_DOF = 32  # 7 arm + 25 hand
+GLOVE_FIBRES = 19
+HAND_KEYPOINTS = 21
+FINGERTIPS = 5
+
+
+class MessageError(ValueError):
+    """A message failed validation. ``field`` names the offending field, ``reason`` says why."""
+
+    def __init__(self, message_type: str, field_name: str, reason: str) -> None:
+        self.message_type = message_type
+        self.field = field_name
+        self.reason = reason
+        super().__init__(f"{message_type}.{field_name}: {reason}")
+
+    @property
+    def kind(self) -> str:
+        """A short stable key for counting rejections (``"<Type>.<field>"``)."""
+        return f"{self.message_type}.{self.field}"
+
+
+# --------------------------------------------------------------------------- field kinds
+
+
+@dataclass(frozen=True, slots=True)
+class Spec:
+    """How one field is validated.
+
+    kind: ``int`` | ``float`` | ``str`` | ``bool`` | ``vec`` (float array) | ``strs`` (list of
+    str) | ``map`` (str -> number/str/bool, one level).
+    length: exact element count of a ``vec`` (None: any count that is a multiple of ``stride``).
+    quat: a ``vec`` of 4·k elements, each group of 4 a unit quaternion.
+    lo / hi: inclusive range for ``int``, ``float`` and every ``vec`` element.
+    choices: allowed values of a ``str``.
+    """
+
+    kind: str
+    length: int | None = None
+    stride: int = 1
+    quat: bool = False
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] | None = None
+
+
+def _vec(length: int | None = None, *, stride: int = 1, quat: bool = False,
+         lo: float | None = None, hi: float | None = None) -> Any:
+    n = length or 0
+    return field(default_factory=lambda: np.zeros(n),
+                 metadata={"spec": Spec("vec", length, stride, quat, lo, hi)})
+
+
+def _scalar(kind: str, default: Any, *, lo: float | None = None, hi: float | None = None,
+            choices: tuple[str, ...] | None = None) -> Any:
+    return field(default=default, metadata={"spec": Spec(kind, lo=lo, hi=hi, choices=choices)})
+
+
+def _list(kind: str) -> Any:
+    return field(default_factory=list if kind == "strs" else dict,
+                 metadata={"spec": Spec(kind)})
+
+
+_IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _quat_default(count: int = 1) -> Any:
+    return field(default_factory=lambda: np.tile(_IDENTITY_QUAT, count),
+                 metadata={"spec": Spec("vec", 4 * count, 4, True)})
+
+
+# --------------------------------------------------------------------------- base class
+
+M = TypeVar("M", bound="Message")
+
+
+@dataclass(slots=True, kw_only=True)
+class Message:
+    """Header shared by every message. Subclasses add typed fields with a :class:`Spec`."""
+
+    seq: int = _scalar("int", 0, lo=0)
+    t_ns: int = _scalar("int", 0, lo=0)
+    src_t_ns: int = _scalar("int", 0, lo=0)
+
+    VERSION: ClassVar[int] = SCHEMA_VERSION
+
+    # -- encoding ---------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The msgpack-ready map: numpy arrays become lists of floats."""
+        out: dict[str, Any] = {"v": self.VERSION}
+        for name, spec in _specs_of(type(self)):
+            value = getattr(self, name)
+            if spec.kind == "vec":
+                out[name] = np.asarray(value, dtype=np.float64).ravel().tolist()
+            elif spec.kind == "float":
+                out[name] = float(value)
+            elif spec.kind == "int":
+                out[name] = int(value)
+            else:
+                out[name] = value
+        return out
+
+    def encode(self) -> bytes:
+        """msgpack bytes of :meth:`to_dict`."""
+        return msgpack.packb(self.to_dict(), use_bin_type=True)
+
+    # -- decoding ---------------------------------------------------------------------
+    @classmethod
+    def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
+        """Decode and validate ``payload``. Raises :class:`MessageError` and nothing else."""
+        name = cls.__name__
+        try:
+            obj = msgpack.unpackb(payload, raw=False, strict_map_key=True)
+        except Exception as exc:  # msgpack raises many types: fold them into one
+            raise MessageError(name, "<payload>", f"not msgpack ({type(exc).__name__})") from None
+        return cls.from_dict(obj)
+
+    @classmethod
+    def from_dict(cls: type[M], obj: Any) -> M:
+        """Validate a decoded map and build the message. Raises :class:`MessageError`."""
+        name = cls.__name__
+        if not isinstance(obj, dict):
+            raise MessageError(name, "<payload>", f"expected a map, got {type(obj).__name__}")
+        version = obj.get("v")
+        if version is None:
+            raise MessageError(name, "v", "missing schema version")
+        if type(version) is not int or version != cls.VERSION:
+            raise MessageError(name, "v", f"unknown schema version {version!r} "
+                                          f"(this build speaks {cls.VERSION})")
+        kwargs: dict[str, Any] = {}
+        for fname, spec in _specs_of(cls):
+            if fname not in obj:
+                raise MessageError(name, fname, "missing")
+            kwargs[fname] = _check(name, fname, spec, obj[fname])
+        return cls(**kwargs)
+
+    def stamped(self: M, seq: int, t_ns: int | None = None) -> M:
+        """Set ``seq`` and ``t_ns`` (now if None) in place and return self: what publishers do."""
+        self.seq = seq
+        self.t_ns = time.time_ns() if t_ns is None else t_ns
+        return self
+
+
+_SPEC_CACHE: dict[type, tuple[tuple[str, Spec], ...]] = {}
+
+
+def _specs_of(cls: type) -> tuple[tuple[str, Spec], ...]:
+    specs = _SPEC_CACHE.get(cls)
+    if specs is None:
+        specs = tuple((f.name, f.metadata["spec"]) for f in dataclasses.fields(cls)
+                      if "spec" in f.metadata)
+        _SPEC_CACHE[cls] = specs
+    return specs
+
+
+def _check(mtype: str, fname: str, spec: Spec, value: Any) -> Any:
+    kind = spec.kind
+    if kind == "vec":
+        return _check_vec(mtype, fname, spec, value)
+    if kind == "float":
+        if type(value) not in (float, int) or isinstance(value, bool):
+            raise MessageError(mtype, fname, f"expected a number, got {type(value).__name__}")
+        if not math.isfinite(value):
+            raise MessageError(mtype, fname, f"not finite ({value})")
+        _check_range(mtype, fname, spec, value)
+        return float(value)
+    if kind == "int":
+        if type(value) is not int:
+            raise MessageError(mtype, fname, f"expected an int, got {type(value).__name__}")
+        _check_range(mtype, fname, spec, value)
+        return value
+    if kind == "str":
+        if type(value) is not str:
+            raise MessageError(mtype, fname, f"expected a string, got {type(value).__name__}")
+        if spec.choices is not None and value not in spec.choices:
+            raise MessageError(mtype, fname, f"{value!r} is not one of {list(spec.choices)}")
+        return value
+    if kind == "bool":
+        if type(value) is not bool:
+            raise MessageError(mtype, fname, f"expected a bool, got {type(value).__name__}")
+        return value
+    if kind == "strs":
+        if type(value) is not list or any(type(v) is not str for v in value):
+            raise MessageError(mtype, fname, "expected a list of strings")
+        return value
+    if kind == "map":
+        if type(value) is not dict:
+            raise MessageError(mtype, fname, f"expected a map, got {type(value).__name__}")
+        for k, v in value.items():
+            if type(v) not in (int, float, str, bool):
+                raise MessageError(mtype, f"{fname}.{k}",
+                                   "values must be numbers, strings or bools")
+            if type(v) is float and not math.isfinite(v):
+                raise MessageError(mtype, f"{fname}.{k}", f"not finite ({v})")
+        return value
+    raise AssertionError(f"unknown spec kind {kind}")  # a programming error, not bad input
+
+
+def _check_range(mtype: str, fname: str, spec: Spec, value: float) -> None:
+    if spec.lo is not None and value < spec.lo:
+        raise MessageError(mtype, fname, f"{value} below minimum {spec.lo}")
+    if spec.hi is not None and value > spec.hi:
+        raise MessageError(mtype, fname, f"{value} above maximum {spec.hi}")
+
+
+_NUMBER_TYPES = frozenset((float, int))
+
+
+def _check_vec(mtype: str, fname: str, spec: Spec, value: Any) -> np.ndarray:
+    if type(value) is not list:
+        raise MessageError(mtype, fname, f"expected an array, got {type(value).__name__}")
+    n = len(value)
+    if spec.length is not None and n != spec.length:
+        raise MessageError(mtype, fname, f"expected {spec.length} elements, got {n}")
+    if spec.stride > 1 and n % spec.stride:
+        raise MessageError(mtype, fname, f"length {n} is not a multiple of {spec.stride}")
+    types = set(map(type, value))
+    if not types <= _NUMBER_TYPES:
+        bad = next(t for t in types if t not in _NUMBER_TYPES)
+        raise MessageError(mtype, fname, f"elements must be numbers, got {bad.__name__}")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except OverflowError:
+        raise MessageError(mtype, fname, "integer element too large") from None
+    if n == 0:
+        return arr
+    # Small arrays (quaternions, 5 forces) are checked in plain Python: numpy's per-call
+    # overhead would dominate the decode time.
+    if n <= 32:
+        if not all(map(math.isfinite, value)):
+            raise MessageError(mtype, fname, "contains NaN or Inf")
+        vmin, vmax = min(value), max(value)
+    else:
+        if not np.isfinite(arr).all():
+            raise MessageError(mtype, fname, "contains NaN or Inf")
+        vmin, vmax = arr.min(), arr.max()
+    if spec.lo is not None and vmin < spec.lo:
+        raise MessageError(mtype, fname, f"element {vmin} below minimum {spec.lo}")
+    if spec.hi is not None and vmax > spec.hi:
+        raise MessageError(mtype, fname, f"element {vmax} above maximum {spec.hi}")
+    if spec.quat:
+        for i in range(0, n, 4):
+            w, x, y, z = value[i:i + 4]
+            norm = math.sqrt(w * w + x * x + y * y + z * z)
+            if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
+                raise MessageError(mtype, fname, f"quaternion norm {norm:.6f} is not 1 "
+                                                 f"(tolerance {QUAT_NORM_TOLERANCE})")
+    return arr
+
+
+# --------------------------------------------------------------------------- messages
+
+@dataclass(slots=True, kw_only=True)
+class GloveSample(Message):
+    """``operator/glove``: raw readings of the 19 glove fibres (sensor units).
+
+    Order: 15 flexion fibres (index, middle, ring, little: MCP, PIP, DIP; thumb: CMC, MCP,
+    IP) then 4 abduction fibres (thumb–index, index–middle, middle–ring, ring–little).
+    """
+
+    fibres: np.ndarray = _vec(GLOVE_FIBRES)
+
+
+@dataclass(slots=True, kw_only=True)
+class HandKeypoints(Message):
+    """``operator/hand_keypoints``: 21 keypoints (MANO/MediaPipe order) in the wrist frame [m].
+
+    Flattened row-major: ``keypoints_m[3*i:3*i+3]`` is keypoint i.
+    """
+
+    keypoints_m: np.ndarray = _vec(3 * HAND_KEYPOINTS, lo=-1.0, hi=1.0)
+    confidence: float = _scalar("float", 1.0, lo=0.0, hi=1.0)
+
+
+@dataclass(slots=True, kw_only=True)
+class ImuSample(Message):
+    """``operator/imu``: orientation of the three arm IMUs in their world frame, ``[w,x,y,z]``."""
+
+    upper_arm_quat: np.ndarray = _quat_default()
+    forearm_quat: np.ndarray = _quat_default()
+    hand_quat: np.ndarray = _quat_default()
+
+
+@dataclass(slots=True, kw_only=True)
+class HandTarget(Message):
+    """``robot/hand/target``: the 23 hand joints the hand mapper owns [rad].
+
+    Order: the hand joint list of docs/contracts.md without ``wrist_pitch``/``wrist_yaw``.
+    ``pinch_mask`` bit i set: the thumb pinches finger i (0 index … 3 little).
+    """
+
+    q_rad: np.ndarray = _vec(HAND_TARGET_DOF, lo=-2 * math.pi, hi=2 * math.pi)
+    mode: str = _scalar("str", "hybrid", choices=("hybrid", "direct_joint", "direct_cartesian"))
+    pinch_mask: int = _scalar("int", 0, lo=0, hi=15)
+    solve_ok: bool = _scalar("bool", True)
+
+
+ARM_STATUSES = ("ok", "clamped", "unreachable", "disengaged", "uncalibrated")
+
+
+@dataclass(slots=True, kw_only=True)
+class ArmTarget(Message):
+    """``robot/arm/target``: the 9 slave-arm joints (iiwa 1..7, wrist pitch, yaw) [rad]."""
+
+    q_rad: np.ndarray = _vec(ARM_TARGET_DOF, lo=-2 * math.pi, hi=2 * math.pi)
+    status: str = _scalar("str", "ok", choices=ARM_STATUSES)
+    engaged: bool = _scalar("bool", True)
+
+
+ROBOT_MODES = ("idle", "armed", "running", "hold", "estop")
+
+
+@dataclass(slots=True, kw_only=True)
+class RobotState(Message):
+    """``robot/state``: measured joint positions/velocities of all 32 joints and the mode.
+
+    ``src_t_ns`` is the capture time of the newest target applied; ``applied_t_ns`` when it
+    was applied (what the end-to-end latency benchmark reads).
+    """
+
+    q_rad: np.ndarray = _vec(ROBOT_DOF)
+    dq_rad_s: np.ndarray = _vec(ROBOT_DOF)
+    mode: str = _scalar("str", "idle", choices=ROBOT_MODES)
+    reason: str = _scalar("str", "")
+    applied_t_ns: int = _scalar("int", 0, lo=0)
+
+
+@dataclass(slots=True, kw_only=True)
+class FingertipForce(Message):
+    """``robot/fingertip_force``: 3-D force on each fingertip (thumb … little) [N], world frame.
+
+    Flattened row-major: ``forces_n[3*i:3*i+3]`` is fingertip i.
+    """
+
+    forces_n: np.ndarray = _vec(3 * FINGERTIPS, lo=-1000.0, hi=1000.0)
+
+
+@dataclass(slots=True, kw_only=True)
+class FingertipFeedback(Message):
+    """``operator/feedback``: force to render on each exoskeleton fingertip [N] (eq 9 output)."""
+
+    forces_n: np.ndarray = _vec(FINGERTIPS, lo=0.0, hi=6.5)
+
+
+@dataclass(slots=True, kw_only=True)
+class SceneState(Message):
+    """``robot/scene``: poses of the named objects in the robot base frame.
+
+    ``poses[7*i:7*i+7]`` = position [m] then quaternion ``[w,x,y,z]`` of ``names[i]``.
+    """
+
+    names: list[str] = _list("strs")
+    poses: np.ndarray = _vec(None, stride=7)
+
+    def __post_init__(self) -> None:
+        if len(self.poses) != 7 * len(self.names):
+            raise MessageError("SceneState", "poses", f"{len(self.poses)} values for "
+                                                      f"{len(self.names)} names (need 7 each)")
+        quats = np.asarray(self.poses, dtype=float).reshape(-1, 7)[:, 3:]
+        if len(quats) and (np.abs(np.linalg.norm(quats, axis=1) - 1) > QUAT_NORM_TOLERANCE).any():
+            raise MessageError("SceneState", "poses", "object quaternion is not unit")
+
+
+@dataclass(slots=True, kw_only=True)
+class Metrics(Message):
+    """``metrics/<service>``: a service's counters and latency/solve-time summaries."""
+
+    service: str = _scalar("str", "")
+    counters: dict = _list("map")
+    latency_ms: dict = _list("map")
+    values: dict = _list("map")
+
+
+@dataclass(slots=True, kw_only=True)
+class ControlRequest(Message):
+    """Payload of a ``control/<action>`` query (may be empty: then defaults apply)."""
+
+    action: str = _scalar("str", "")
+    args: dict = _list("map")
+
+
+@dataclass(slots=True, kw_only=True)
+class ControlReply(Message):
+    """Reply to a control query."""
+
+    ok: bool = _scalar("bool", True)
+    message: str = _scalar("str", "")
+    mode: str = _scalar("str", "")
+
+
+#: relative key (under ``teleop/<rig>/``) → message class; keys ending in ``/`` are prefixes.
+KEY_TYPES: dict[str, type[Message]] = {
+    "operator/glove": GloveSample,
+    "operator/hand_keypoints": HandKeypoints,
+    "operator/imu": ImuSample,
+    "operator/feedback": FingertipFeedback,
+    "robot/hand/target": HandTarget,
+    "robot/arm/target": ArmTarget,
+    "robot/state": RobotState,
+    "robot/fingertip_force": FingertipForce,
+    "robot/scene": SceneState,
+    "metrics/": Metrics,
+}
+
+
+def message_type_for_key(relative_key: str) -> type[Message] | None:
+    """The message class carried on ``relative_key`` (``teleop/<rig>/`` stripped), or None."""
+    cls = KEY_TYPES.get(relative_key)
+    if cls is not None:
+        return cls
+    for k, c in KEY_TYPES.items():
+        if k.endswith("/") and relative_key.startswith(k):
+            return c
+    return None
+
+
+def decode_any(payload: bytes, relative_key: str) -> Message:
+    """Decode a payload by the key it arrived on. Raises :class:`MessageError`."""
+    cls = message_type_for_key(relative_key)
+    if cls is None:
+        raise MessageError("<unknown>", "<key>", f"no message type is defined for {relative_key!r}")
+    return cls.decode(payload)
+
+
+ALL_MESSAGES: tuple[type[Message], ...] = (
+    GloveSample, HandKeypoints, ImuSample, HandTarget, ArmTarget, RobotState, FingertipForce,
+    FingertipFeedback, SceneState, Metrics, ControlRequest, ControlReply,
+)

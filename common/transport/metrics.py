@@ -1,0 +1,81 @@
+"""Counters and latency windows a service publishes on ``metrics/<service>``."""
+
+from __future__ import annotations
+
+import threading
+from collections import defaultdict
+
+import numpy as np
+
+
+class LatencyWindow:
+    """The last ``size`` samples of a duration [ms]; percentiles on demand.
+
+    A ring buffer rather than a fixed-bucket histogram: exact percentiles over a recent
+    window are what an operator wants to read, and recording is one array store.
+    """
+
+    __slots__ = ("_buf", "_n", "_i", "count", "max_ms")
+
+    def __init__(self, size: int = 4096) -> None:
+        self._buf = np.zeros(size)
+        self._n = 0
+        self._i = 0
+        self.count = 0
+        self.max_ms = 0.0
+
+    def record(self, value_ms: float) -> None:
+        """Add one duration [ms]."""
+        self._buf[self._i] = value_ms
+        self._i = (self._i + 1) % len(self._buf)
+        self._n = min(self._n + 1, len(self._buf))
+        self.count += 1
+        if value_ms > self.max_ms:
+            self.max_ms = value_ms
+
+    def percentiles(self) -> dict[str, float]:
+        """``{"p50": …, "p99": …, "max": …, "n": …}`` over the window [ms]; empty if none."""
+        if not self._n:
+            return {}
+        p50, p99 = np.percentile(self._buf[: self._n], (50, 99))
+        return {"p50": float(p50), "p99": float(p99), "max": float(self.max_ms),
+                "n": float(self.count)}
+
+
+class MetricsRegistry:
+    """Thread-safe counters, latency windows and gauges of one service."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.counters: dict[str, int] = defaultdict(int)
+        self.latencies: dict[str, LatencyWindow] = {}
+        self.values: dict[str, float | str] = {}
+
+    def inc(self, name: str, by: int = 1) -> None:
+        """Add ``by`` to counter ``name``."""
+        with self._lock:
+            self.counters[name] += by
+
+    def observe_ms(self, name: str, value_ms: float) -> None:
+        """Record a duration [ms] in window ``name`` (e.g. ``solve``, ``e2e``)."""
+        with self._lock:
+            window = self.latencies.get(name)
+            if window is None:
+                window = self.latencies[name] = LatencyWindow()
+            window.record(value_ms)
+
+    def set_value(self, name: str, value: float | str) -> None:
+        """Set a gauge (mode, rate, …)."""
+        with self._lock:
+            self.values[name] = value
+
+    def snapshot(self) -> tuple[dict[str, int], dict[str, float], dict[str, float | str]]:
+        """Counters, flattened latency summaries (``<name>_p50`` …) and gauges."""
+        with self._lock:
+            counters = dict(self.counters)
+            lat: dict[str, float] = {}
+            for name, window in self.latencies.items():
+                for k, v in window.percentiles().items():
+                    lat[f"{name}_{k}"] = v
+            values = dict(self.values)
+        return counters, lat, values

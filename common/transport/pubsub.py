@@ -1,0 +1,121 @@
+"""Typed publishers and subscribers: encode on put; decode, validate, count and drop on receive."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Generic, TypeVar
+
+import zenoh
+
+from common.messages import Message, MessageError
+from common.transport.metrics import MetricsRegistry
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=Message)
+
+
+def full_key(rig: str, relative_key: str) -> str:
+    """``teleop/<rig>/<relative_key>``."""
+    return f"teleop/{rig}/{relative_key}"
+
+
+class Publisher(Generic[M]):
+    """Publishes messages of one type on one key, stamping ``seq`` and ``t_ns``."""
+
+    def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
+                 metrics: MetricsRegistry, counter: str) -> None:
+        self.key = key
+        self.msg_type = msg_type
+        self._pub = session.declare_publisher(key)
+        self._metrics = metrics
+        self._counter = counter
+        self._seq = 0
+        self._lock = threading.Lock()
+
+    def put(self, msg: M, src_t_ns: int | None = None) -> None:
+        """Send ``msg``; ``src_t_ns`` (capture time it derives from) is carried if given."""
+        if not isinstance(msg, self.msg_type):
+            raise TypeError(f"{self.key} carries {self.msg_type.__name__}, "
+                            f"not {type(msg).__name__}")
+        with self._lock:
+            self._seq += 1
+            msg.seq = self._seq
+            msg.t_ns = time.time_ns()
+            if src_t_ns is not None:
+                msg.src_t_ns = src_t_ns
+            elif not msg.src_t_ns:
+                msg.src_t_ns = msg.t_ns  # a source sample: it is its own origin
+            payload = msg.encode()
+        self._pub.put(payload)
+        self._metrics.inc(self._counter)
+
+    def undeclare(self) -> None:
+        try:
+            self._pub.undeclare()
+        except Exception:
+            log.debug("publisher undeclare raised", exc_info=True)
+
+
+class Subscriber(Generic[M]):
+    """Receives one message type; bad samples are counted per reason, logged once, dropped.
+
+    The handler runs on a Zenoh thread (one per subscriber). With a ``lock`` every handler
+    of a node runs under it, so service state needs no further locking. A handler may
+    publish; it must not call ``session.get``, declare or close (that can deadlock Zenoh).
+    ``latest`` and ``latest_rx_s`` (monotonic) always hold the newest valid message.
+    """
+
+    def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
+                 handler: Callable[[M], None] | None, metrics: MetricsRegistry,
+                 name: str, lock: threading.RLock | None) -> None:
+        self.key = key
+        self.msg_type = msg_type
+        self.latest: M | None = None
+        self.latest_rx_s: float = 0.0
+        self._handler = handler
+        self._metrics = metrics
+        self._name = name
+        self._lock = lock
+        self._logged: set[str] = set()
+        self._sub = session.declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        metrics = self._metrics
+        try:
+            msg = self.msg_type.decode(sample.payload.to_bytes())
+        except MessageError as exc:
+            metrics.inc(f"{self._name}.rejected")
+            metrics.inc(f"{self._name}.rejected.{exc.field}")
+            if exc.kind not in self._logged:  # once per kind: a flood must not flood the log
+                self._logged.add(exc.kind)
+                log.warning("dropped a bad sample on %s: %s (counted from now on)",
+                            sample.key_expr, exc)
+            return
+        now_s = time.monotonic()
+        metrics.inc(f"{self._name}.received")
+        if msg.src_t_ns:
+            metrics.observe_ms(f"{self._name}.age", (time.time_ns() - msg.src_t_ns) * 1e-6)
+        if self._lock is None:
+            self._deliver(msg, now_s)
+        else:
+            with self._lock:
+                self._deliver(msg, now_s)
+
+    def _deliver(self, msg: M, now_s: float) -> None:
+        self.latest = msg
+        self.latest_rx_s = now_s
+        if self._handler is not None:
+            try:
+                self._handler(msg)
+            except Exception:  # never let a handler bug kill the zenoh thread
+                self._metrics.inc(f"{self._name}.handler_errors")
+                log.exception("handler for %s failed", self.key)
+
+    def undeclare(self) -> None:
+        try:
+            self._sub.undeclare()
+        except Exception:
+            log.debug("subscriber undeclare raised", exc_info=True)

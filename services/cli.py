@@ -1,0 +1,190 @@
+"""The ``teleop`` command: run a service, the whole stack, a benchmark, or inspect the fabric."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+import time
+from collections.abc import Sequence
+
+SERVICES = ("capture", "hand_mapper", "arm_mapper", "exoskeleton_driver", "force_mapper",
+            "robot_driver", "router")
+BENCHMARKS = ("transport", "hand", "arm", "force", "pipeline", "experiments")
+
+
+def _run(argv: Sequence[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: teleop run <service> [options]\nservices: " + ", ".join(SERVICES))
+        return 0 if argv else 2
+    service, rest = argv[0].replace("-", "_"), list(argv[1:])
+    if service not in SERVICES:
+        print(f"teleop run: unknown service {argv[0]!r}; services: {', '.join(SERVICES)}",
+              file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"services.{service}.__main__")
+    return module.main(rest)
+
+
+def _bench(argv: Sequence[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: teleop bench <name> [--json] [options]\nbenchmarks: " + ", ".join(BENCHMARKS))
+        return 0 if argv else 2
+    name = argv[0]
+    if name not in BENCHMARKS:
+        print(f"teleop bench: unknown benchmark {name!r}; benchmarks: {', '.join(BENCHMARKS)}",
+              file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"benchmarks.{name}")
+    return module.main(list(argv[1:]))
+
+
+def _tool_session(args: argparse.Namespace):
+    from common.config import ZenohConfig
+    from common.transport import open_session
+
+    cfg = ZenohConfig(mode=args.mode, connect=args.connect or [], listen=[])
+    return open_session(cfg, None)
+
+
+def _tool_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--rig", default="sim", help="rig name (default sim)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="zenoh endpoint (default: the local mesh of `teleop up`)")
+    p.add_argument("--mode", default="peer", choices=("peer", "client"))
+    return p
+
+
+def _status(argv: Sequence[str]) -> int:
+    from common.transport import alive_services, collect_metrics
+
+    p = _tool_parser("teleop status", "live services (liveliness) and their counters")
+    p.add_argument("--json", action="store_true", help="one JSON object")
+    p.add_argument("--watch", action="store_true", help="refresh every second until Ctrl-C")
+    p.add_argument("--listen-s", type=float, default=1.2,
+                   help="how long to listen for metrics [s]")
+    args = p.parse_args(argv)
+    session = _tool_session(args)
+    try:
+        while True:
+            alive = alive_services(session, args.rig)
+            metrics = collect_metrics(session, args.rig, args.listen_s)
+            report = {name: {"alive": True} for name in alive}
+            for name, m in metrics.items():
+                entry = report.setdefault(name, {"alive": name in alive})
+                entry.update(counters=m.counters, latency_ms=m.latency_ms, values=m.values)
+            if args.json:
+                print(json.dumps({"rig": args.rig, "services": report}), flush=True)
+            else:
+                print(format_status(args.rig, report), flush=True)
+            if not args.watch:
+                return 0
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        session.close()
+
+
+def format_status(rig: str, report: dict) -> str:
+    """A table a person can read: one line per service."""
+    lines = [f"rig {rig}: {sum(1 for r in report.values() if r.get('alive'))} service(s) alive"]
+    for name in sorted(report):
+        entry = report[name]
+        state = "alive" if entry.get("alive") else "gone "
+        counters = entry.get("counters", {})
+        shown = ", ".join(f"{k}={v}" for k, v in sorted(counters.items())
+                          if not k.startswith("metrics."))
+        values = entry.get("values", {})
+        vals = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                         for k, v in sorted(values.items()))
+        lines.append(f"  {name:<20} {state}  {shown}" + (f"  [{vals}]" if vals else ""))
+    return "\n".join(lines)
+
+
+def _echo(argv: Sequence[str]) -> int:
+    import zenoh
+
+    from common.messages import MessageError, decode_any
+
+    p = _tool_parser("teleop echo", "decode and print the messages on a key expression")
+    p.add_argument("key_expr", help="relative to teleop/<rig>/, e.g. robot/state or operator/**")
+    p.add_argument("--count", "-n", type=int, default=0, help="stop after N messages")
+    p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds")
+    args = p.parse_args(argv)
+    prefix = f"teleop/{args.rig}/"
+    session = _tool_session(args)
+    seen = [0]
+    done = __import__("threading").Event()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        rel = key[len(prefix):] if key.startswith(prefix) else key
+        try:
+            msg = decode_any(sample.payload.to_bytes(), rel)
+            text = json.dumps({"key": rel, **msg.to_dict()})
+        except MessageError as exc:
+            text = json.dumps({"key": rel, "rejected": str(exc)})
+        print(text, flush=True)
+        seen[0] += 1
+        if args.count and seen[0] >= args.count:
+            done.set()
+
+    sub = session.declare_subscriber(prefix + args.key_expr, on_sample)
+    try:
+        done.wait(args.duration or None)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sub.undeclare()
+        session.close()
+    return 0
+
+
+def _delegate(module_name: str, argv: Sequence[str]) -> int:
+    module = importlib.import_module(module_name)
+    return module.main(list(argv))
+
+
+USAGE = """usage: teleop <command> [args]
+
+commands:
+  run <service> …     run one service (capture, hand_mapper, arm_mapper, exoskeleton_driver,
+                      force_mapper, robot_driver, router)
+  up …                the whole simulated stack on this machine
+  bench <name> …      a benchmark (transport, hand, arm, force, pipeline, experiments)
+  status              live services and their counters
+  echo <key-expr>     decode and print messages
+  record …            record a session to a file (for the replay backend)
+  models check|render robot model report and pictures
+"""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(USAGE)
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command == "run":
+        return _run(rest)
+    if command == "bench":
+        return _bench(rest)
+    if command == "status":
+        return _status(rest)
+    if command == "echo":
+        return _echo(rest)
+    if command == "up":
+        return _delegate("services.up", rest)
+    if command == "record":
+        return _delegate("services.record", rest)
+    if command == "models":
+        return _delegate("common.models.cli", rest)
+    print(f"teleop: unknown command {command!r}\n{USAGE}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
