@@ -29,7 +29,7 @@ def local_endpoint(service: str, base_port: int = LOCAL_BASE_PORT) -> str:
 
 def local_mesh(service: str | None,
                base_port: int = LOCAL_BASE_PORT) -> tuple[list[str], list[str]]:
-    """``(listen, connect)`` endpoints of ``service`` in the mesh (None: a tool: listens on none)."""
+    """``(listen, connect)`` of ``service`` in the mesh (None: a tool, which listens on none)."""
     all_eps = [local_endpoint(s, base_port) for s in LOCAL_SERVICES]
     if service is None or service not in LOCAL_SERVICES:
         return [], all_eps
