@@ -70,6 +70,8 @@ class ZenohConfig(Strict):
     listen: list[str] = Field(default_factory=list)
     connect: list[str] = Field(default_factory=list)
     multicast_scouting: bool = False
+    local_base_port: int = Field(7450, ge=1024, le=65000)
+    """First port of the loopback mesh (used only when listen and connect are both empty)."""
     tls: TlsConfig = Field(default_factory=TlsConfig)
     access_control_file: str | None = None
     """A JSON5 file with a Zenoh ``access_control`` object (routers)."""

@@ -44,7 +44,8 @@ def _tool_session(args: argparse.Namespace):
     from common.config import ZenohConfig
     from common.transport import open_session
 
-    cfg = ZenohConfig(mode=args.mode, connect=args.connect or [], listen=[])
+    cfg = ZenohConfig(mode=args.mode, connect=args.connect or [], listen=[],
+                      local_base_port=args.base_port)
     return open_session(cfg, None)
 
 
@@ -54,6 +55,8 @@ def _tool_parser(prog: str, description: str) -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint (default: the local mesh of `teleop up`)")
     p.add_argument("--mode", default="peer", choices=("peer", "client"))
+    p.add_argument("--base-port", type=int, default=7450,
+                   help="first port of the local mesh of `teleop up` (default 7450)")
     return p
 
 

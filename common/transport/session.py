@@ -31,7 +31,7 @@ def zenoh_config_dict(cfg: ZenohConfig, service: str | None) -> dict[str, Any]:
     """
     listen, connect = list(cfg.listen), list(cfg.connect)
     if cfg.mode == "peer" and not listen and not connect:
-        listen, connect = local_mesh(service)
+        listen, connect = local_mesh(service, cfg.local_base_port)
     out: dict[str, Any] = {
         "mode": cfg.mode,
         "listen/endpoints": listen,
