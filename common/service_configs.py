@@ -8,9 +8,13 @@ are embedded here, so there is still one place that validates every file.
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Literal
 
+from pydantic import Field, model_validator
+
+from common.can.params import ExoDriverParams, SimExoParams
 from common.config import ServiceConfig, register
+from common.force import ForceLawParams
 
 
 @register("capture")
@@ -39,10 +43,33 @@ class ArmMapperConfig(ServiceConfig):
 class ForceMapperConfig(ServiceConfig):
     """Robot fingertip forces → exoskeleton forces (eq 9)."""
 
+    force_law: ForceLawParams = Field(default_factory=ForceLawParams)
+    """sigma = 2 N, tau = -0.5 1/N, xi = 1 (eq 9), clamp 6.5 N, low-pass, staleness."""
+    stale_check_hz: float = Field(100.0, gt=0.0, le=1000.0)
+    """How often to look for stale input (then one zero feedback is published) [Hz]."""
+
 
 @register("exoskeleton_driver")
 class ExoskeletonDriverConfig(ServiceConfig):
-    """Exoskeleton force commands over CAN."""
+    """Exoskeleton force commands over CAN (frames: common/can/exoskeleton.dbc)."""
+
+    can_interface: Literal["virtual", "udp_multicast", "socketcan"] = "virtual"
+    can_channel: str | None = None
+    """virtual bus name / IPv4 multicast group / netdev (default per interface)."""
+    can_bitrate: int | None = Field(None, gt=0)
+    """socketcan only [bit/s]; None keeps the netdev's setting."""
+    driver: ExoDriverParams = Field(default_factory=ExoDriverParams)
+    """Force limit 6.5 N, rate limit, heartbeat and feedback timeouts."""
+    simulate_device: bool = True
+    """Run the simulated exoskeleton in this process (virtual / udp_multicast buses only)."""
+    sim_device: SimExoParams = Field(default_factory=SimExoParams)
+
+    @model_validator(mode="after")
+    def _no_simulated_device_on_hardware(self) -> ExoskeletonDriverConfig:
+        if self.simulate_device and self.can_interface == "socketcan":
+            raise ValueError("simulate_device must be false with can_interface 'socketcan' "
+                             "(the real exoskeleton is on that bus)")
+        return self
 
 
 @register("robot_driver")

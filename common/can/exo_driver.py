@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import can
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from common.can.exoskeleton import (
     CodecError,
@@ -31,6 +30,7 @@ from common.can.exoskeleton import (
     ExoCodec,
     ExoState,
 )
+from common.can.params import ExoDriverParams
 from common.force import N_TIPS
 from common.safety.force_limits import ForceLimiter
 
@@ -54,26 +54,6 @@ class DriverState(enum.Enum):
             DriverState.DEVICE_SILENT,
             DriverState.DEVICE_FAULT,
         )
-
-
-class ExoDriverParams(BaseModel):
-    """Limits and timeouts of the exoskeleton driver."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    force_limit_n: float = Field(6.5, gt=0.0, description="command ceiling [N] (DBC max wins)")
-    max_rate_n_per_s: float = Field(
-        200.0, gt=0.0, description="largest change of a tip's command [N/s]"
-    )
-    heartbeat_timeout_s: float = Field(
-        0.05, gt=0.0, description="no EXO_STATUS for this long -> DEVICE_SILENT [s]"
-    )
-    feedback_timeout_s: float = Field(
-        0.1, gt=0.0, description="no operator/feedback for this long -> FEEDBACK_STALE [s]"
-    )
-    command_period_s: float | None = Field(
-        None, gt=0.0, description="keep-alive command period [s]; None = the DBC's cycle time"
-    )
 
 
 @dataclass

@@ -23,7 +23,6 @@ from collections.abc import Callable
 
 import can
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from common.can.bus import CAN_INTERFACES, open_bus
 from common.can.exoskeleton import (
@@ -35,25 +34,10 @@ from common.can.exoskeleton import (
     FaultCode,
     ForceCommand,
 )
+from common.can.params import SimExoParams
 from common.force import N_TIPS
 
 log = logging.getLogger(__name__)
-
-
-class SimExoParams(BaseModel):
-    """Physical and firmware parameters of the simulated exoskeleton."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    force_limit_n: float = Field(6.5, gt=0.0, description="actuator maximum per tip [N]")
-    time_constant_s: float = Field(0.02, gt=0.0, description="first-order actuator lag [s]")
-    heartbeat_period_s: float | None = Field(
-        None, gt=0.0, description="EXO_STATUS period [s]; None = the DBC's cycle time"
-    )
-    command_timeout_s: float = Field(
-        0.1, gt=0.0, description="no command for this long -> zero force (firmware) [s]"
-    )
-    temperature_c: float = Field(32.0, description="reported actuator temperature [degC]")
 
 
 class SimExoskeleton:
