@@ -70,6 +70,10 @@ class ZenohConfig(Strict):
     listen: list[str] = Field(default_factory=list)
     connect: list[str] = Field(default_factory=list)
     multicast_scouting: bool = False
+    client_connect_timeout_s: float = Field(15.0, ge=0.0)
+    """How long a client waits for its router at start (0: fail at once if it is not up)."""
+    reconnect_period_max_s: float = Field(1.0, gt=0.0)
+    """Longest wait between reconnection attempts to an endpoint (Zenoh backs off to this)."""
     local_base_port: int = Field(7450, ge=1024, le=65000)
     """First port of the loopback mesh (used only when listen and connect are both empty)."""
     tls: TlsConfig = Field(default_factory=TlsConfig)

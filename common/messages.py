@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
@@ -115,50 +116,43 @@ class Message:
     def to_dict(self) -> dict[str, Any]:
         """The msgpack-ready map: numpy arrays become lists of floats."""
         out: dict[str, Any] = {"v": self.VERSION}
-        for name, spec in _specs_of(type(self)):
-            value = getattr(self, name)
-            if spec.kind == "vec":
-                out[name] = np.asarray(value, dtype=np.float64).ravel().tolist()
-            elif spec.kind == "float":
-                out[name] = float(value)
-            elif spec.kind == "int":
-                out[name] = int(value)
-            else:
-                out[name] = value
+        for name, encode_field, _ in _codecs_of(type(self)):
+            out[name] = encode_field(getattr(self, name))
         return out
 
     def encode(self) -> bytes:
         """msgpack bytes of :meth:`to_dict`."""
-        return msgpack.packb(self.to_dict(), use_bin_type=True)
+        return _packb(self.to_dict())
 
     # -- decoding ---------------------------------------------------------------------
     @classmethod
     def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
         """Decode and validate ``payload``. Raises :class:`MessageError` and nothing else."""
-        name = cls.__name__
         try:
             obj = msgpack.unpackb(payload, raw=False, strict_map_key=True)
         except Exception as exc:  # msgpack raises many types: fold them into one
-            raise MessageError(name, "<payload>", f"not msgpack ({type(exc).__name__})") from None
+            raise MessageError(cls.__name__, "<payload>",
+                               f"not msgpack ({type(exc).__name__})") from None
         return cls.from_dict(obj)
 
     @classmethod
     def from_dict(cls: type[M], obj: Any) -> M:
         """Validate a decoded map and build the message. Raises :class:`MessageError`."""
-        name = cls.__name__
-        if not isinstance(obj, dict):
-            raise MessageError(name, "<payload>", f"expected a map, got {type(obj).__name__}")
+        if type(obj) is not dict:
+            raise MessageError(cls.__name__, "<payload>",
+                               f"expected a map, got {type(obj).__name__}")
         version = obj.get("v")
-        if version is None:
-            raise MessageError(name, "v", "missing schema version")
         if type(version) is not int or version != cls.VERSION:
-            raise MessageError(name, "v", f"unknown schema version {version!r} "
-                                          f"(this build speaks {cls.VERSION})")
+            reason = ("missing schema version" if version is None else
+                      f"unknown schema version {version!r} (this build speaks {cls.VERSION})")
+            raise MessageError(cls.__name__, "v", reason)
         kwargs: dict[str, Any] = {}
-        for fname, spec in _specs_of(cls):
-            if fname not in obj:
-                raise MessageError(name, fname, "missing")
-            kwargs[fname] = _check(name, fname, spec, obj[fname])
+        get = obj.get
+        for name, _, check_field in _codecs_of(cls):
+            value = get(name, _MISSING)
+            if value is _MISSING:
+                raise MessageError(cls.__name__, name, "missing")
+            kwargs[name] = check_field(value)
         return cls(**kwargs)
 
     def stamped(self: M, seq: int, t_ns: int | None = None) -> M:
@@ -168,111 +162,142 @@ class Message:
         return self
 
 
-_SPEC_CACHE: dict[type, tuple[tuple[str, Spec], ...]] = {}
+_MISSING = object()
+_packb = msgpack.Packer(use_bin_type=True, autoreset=True).pack
+_NUMBER_TYPES = frozenset((float, int))
+Codec = tuple[str, Callable[[Any], Any], Callable[[Any], Any]]
+_CODEC_CACHE: dict[type, tuple[Codec, ...]] = {}
 
 
-def _specs_of(cls: type) -> tuple[tuple[str, Spec], ...]:
-    specs = _SPEC_CACHE.get(cls)
-    if specs is None:
-        specs = tuple((f.name, f.metadata["spec"]) for f in dataclasses.fields(cls)
-                      if "spec" in f.metadata)
-        _SPEC_CACHE[cls] = specs
-    return specs
+def _codecs_of(cls: type) -> tuple[Codec, ...]:
+    """``(name, encode, check)`` per field, built once per class: the hot path does no dispatch."""
+    codecs = _CODEC_CACHE.get(cls)
+    if codecs is None:
+        codecs = tuple((f.name, _encoder(f.metadata["spec"]),
+                        _checker(cls.__name__, f.name, f.metadata["spec"]))
+                       for f in dataclasses.fields(cls) if "spec" in f.metadata)
+        _CODEC_CACHE[cls] = codecs
+    return codecs
 
 
-def _check(mtype: str, fname: str, spec: Spec, value: Any) -> Any:
+def _encode_vec(value: Any) -> list[float]:
+    if type(value) is np.ndarray:
+        return value.astype(np.float64, copy=False).ravel().tolist()
+    return [float(v) for v in value]
+
+
+def _encoder(spec: Spec) -> Callable[[Any], Any]:
+    if spec.kind == "vec":
+        return _encode_vec
+    if spec.kind == "float":
+        return float
+    if spec.kind == "int":
+        return int
+    return lambda v: v
+
+
+def _checker(mtype: str, fname: str, spec: Spec) -> Callable[[Any], Any]:
+    """A function validating one field's decoded value (raises :class:`MessageError`)."""
     kind = spec.kind
+
+    def fail(reason: str) -> MessageError:
+        return MessageError(mtype, fname, reason)
+
+    def in_range(value: float) -> None:
+        if spec.lo is not None and value < spec.lo:
+            raise fail(f"{value} below minimum {spec.lo}")
+        if spec.hi is not None and value > spec.hi:
+            raise fail(f"{value} above maximum {spec.hi}")
+
     if kind == "vec":
-        return _check_vec(mtype, fname, spec, value)
+        return _vec_checker(spec, fail)
     if kind == "float":
-        if type(value) not in (float, int) or isinstance(value, bool):
-            raise MessageError(mtype, fname, f"expected a number, got {type(value).__name__}")
-        if not math.isfinite(value):
-            raise MessageError(mtype, fname, f"not finite ({value})")
-        _check_range(mtype, fname, spec, value)
-        return float(value)
+        def check_float(value: Any) -> float:
+            if type(value) is not float and type(value) is not int:
+                raise fail(f"expected a number, got {type(value).__name__}")
+            if not math.isfinite(value):
+                raise fail(f"not finite ({value})")
+            in_range(value)
+            return float(value)
+        return check_float
     if kind == "int":
-        if type(value) is not int:
-            raise MessageError(mtype, fname, f"expected an int, got {type(value).__name__}")
-        _check_range(mtype, fname, spec, value)
-        return value
+        def check_int(value: Any) -> int:
+            if type(value) is not int:
+                raise fail(f"expected an int, got {type(value).__name__}")
+            in_range(value)
+            return value
+        return check_int
     if kind == "str":
-        if type(value) is not str:
-            raise MessageError(mtype, fname, f"expected a string, got {type(value).__name__}")
-        if spec.choices is not None and value not in spec.choices:
-            raise MessageError(mtype, fname, f"{value!r} is not one of {list(spec.choices)}")
-        return value
+        def check_str(value: Any) -> str:
+            if type(value) is not str:
+                raise fail(f"expected a string, got {type(value).__name__}")
+            if spec.choices is not None and value not in spec.choices:
+                raise fail(f"{value!r} is not one of {list(spec.choices)}")
+            return value
+        return check_str
     if kind == "bool":
-        if type(value) is not bool:
-            raise MessageError(mtype, fname, f"expected a bool, got {type(value).__name__}")
-        return value
+        def check_bool(value: Any) -> bool:
+            if type(value) is not bool:
+                raise fail(f"expected a bool, got {type(value).__name__}")
+            return value
+        return check_bool
     if kind == "strs":
-        if type(value) is not list or any(type(v) is not str for v in value):
-            raise MessageError(mtype, fname, "expected a list of strings")
-        return value
+        def check_strs(value: Any) -> list[str]:
+            if type(value) is not list or any(type(v) is not str for v in value):
+                raise fail("expected a list of strings")
+            return value
+        return check_strs
     if kind == "map":
-        if type(value) is not dict:
-            raise MessageError(mtype, fname, f"expected a map, got {type(value).__name__}")
-        for k, v in value.items():
-            if type(v) not in (int, float, str, bool):
-                raise MessageError(mtype, f"{fname}.{k}",
-                                   "values must be numbers, strings or bools")
-            if type(v) is float and not math.isfinite(v):
-                raise MessageError(mtype, f"{fname}.{k}", f"not finite ({v})")
-        return value
+        def check_map(value: Any) -> dict:
+            if type(value) is not dict:
+                raise fail(f"expected a map, got {type(value).__name__}")
+            for k, v in value.items():
+                if type(k) is not str or type(v) not in (int, float, str, bool):
+                    raise MessageError(mtype, f"{fname}.{k}",
+                                       "keys must be strings, values numbers, strings or bools")
+                if type(v) is float and not math.isfinite(v):
+                    raise MessageError(mtype, f"{fname}.{k}", f"not finite ({v})")
+            return value
+        return check_map
     raise AssertionError(f"unknown spec kind {kind}")  # a programming error, not bad input
 
 
-def _check_range(mtype: str, fname: str, spec: Spec, value: float) -> None:
-    if spec.lo is not None and value < spec.lo:
-        raise MessageError(mtype, fname, f"{value} below minimum {spec.lo}")
-    if spec.hi is not None and value > spec.hi:
-        raise MessageError(mtype, fname, f"{value} above maximum {spec.hi}")
+def _vec_checker(spec: Spec, fail: Callable[[str], MessageError]) -> Callable[[Any], np.ndarray]:
+    length, stride, lo, hi, quat = spec.length, spec.stride, spec.lo, spec.hi, spec.quat
+    isfinite = math.isfinite
 
+    def check_vec(value: Any) -> np.ndarray:
+        if type(value) is not list:
+            raise fail(f"expected an array, got {type(value).__name__}")
+        n = len(value)
+        if length is not None and n != length:
+            raise fail(f"expected {length} elements, got {n}")
+        if stride > 1 and n % stride:
+            raise fail(f"length {n} is not a multiple of {stride}")
+        types = set(map(type, value))
+        if not types <= _NUMBER_TYPES:
+            bad = next(t for t in types if t not in _NUMBER_TYPES)
+            raise fail(f"elements must be numbers, got {bad.__name__}")
+        if not all(map(isfinite, value)):
+            raise fail("contains NaN or Inf")
+        if n:
+            if lo is not None and min(value) < lo:
+                raise fail(f"element {min(value)} below minimum {lo}")
+            if hi is not None and max(value) > hi:
+                raise fail(f"element {max(value)} above maximum {hi}")
+        if quat:
+            for i in range(0, n, 4):
+                w, x, y, z = value[i:i + 4]
+                norm = math.sqrt(w * w + x * x + y * y + z * z)
+                if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
+                    raise fail(f"quaternion norm {norm:.6f} is not 1 "
+                               f"(tolerance {QUAT_NORM_TOLERANCE})")
+        try:
+            return np.array(value, dtype=np.float64)
+        except OverflowError:
+            raise fail("integer element too large") from None
 
-_NUMBER_TYPES = frozenset((float, int))
-
-
-def _check_vec(mtype: str, fname: str, spec: Spec, value: Any) -> np.ndarray:
-    if type(value) is not list:
-        raise MessageError(mtype, fname, f"expected an array, got {type(value).__name__}")
-    n = len(value)
-    if spec.length is not None and n != spec.length:
-        raise MessageError(mtype, fname, f"expected {spec.length} elements, got {n}")
-    if spec.stride > 1 and n % spec.stride:
-        raise MessageError(mtype, fname, f"length {n} is not a multiple of {spec.stride}")
-    types = set(map(type, value))
-    if not types <= _NUMBER_TYPES:
-        bad = next(t for t in types if t not in _NUMBER_TYPES)
-        raise MessageError(mtype, fname, f"elements must be numbers, got {bad.__name__}")
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except OverflowError:
-        raise MessageError(mtype, fname, "integer element too large") from None
-    if n == 0:
-        return arr
-    # Small arrays (quaternions, 5 forces) are checked in plain Python: numpy's per-call
-    # overhead would dominate the decode time.
-    if n <= 32:
-        if not all(map(math.isfinite, value)):
-            raise MessageError(mtype, fname, "contains NaN or Inf")
-        vmin, vmax = min(value), max(value)
-    else:
-        if not np.isfinite(arr).all():
-            raise MessageError(mtype, fname, "contains NaN or Inf")
-        vmin, vmax = arr.min(), arr.max()
-    if spec.lo is not None and vmin < spec.lo:
-        raise MessageError(mtype, fname, f"element {vmin} below minimum {spec.lo}")
-    if spec.hi is not None and vmax > spec.hi:
-        raise MessageError(mtype, fname, f"element {vmax} above maximum {spec.hi}")
-    if spec.quat:
-        for i in range(0, n, 4):
-            w, x, y, z = value[i:i + 4]
-            norm = math.sqrt(w * w + x * x + y * y + z * z)
-            if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
-                raise MessageError(mtype, fname, f"quaternion norm {norm:.6f} is not 1 "
-                                                 f"(tolerance {QUAT_NORM_TOLERANCE})")
-    return arr
+    return check_vec
 
 
 # --------------------------------------------------------------------------- messages

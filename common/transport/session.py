@@ -37,7 +37,13 @@ def zenoh_config_dict(cfg: ZenohConfig, service: str | None) -> dict[str, Any]:
         "listen/endpoints": listen,
         "connect/endpoints": connect,
         "scouting/multicast/enabled": cfg.multicast_scouting,
+        # retry fast: a restarted router or a reconnected network is joined within ~1 s
+        "connect/retry": {"period_init_ms": 100,
+                          "period_max_ms": int(cfg.reconnect_period_max_s * 1000),
+                          "period_increase_factor": 2},
     }
+    if cfg.mode == "client":
+        out["connect/timeout_ms"] = int(cfg.client_connect_timeout_s * 1000)
     tls = cfg.tls
     tls_fields = ("root_ca_certificate", "listen_private_key", "listen_certificate",
                   "connect_private_key", "connect_certificate")

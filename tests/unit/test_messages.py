@@ -1,0 +1,175 @@
+"""Wire messages: round trips, every rejection class, fuzzed bytes, plain-msgpack readability."""
+
+from __future__ import annotations
+
+import math
+
+import msgpack
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from common import messages as m
+from common.messages import (
+    ALL_MESSAGES,
+    ArmTarget,
+    FingertipFeedback,
+    HandKeypoints,
+    ImuSample,
+    MessageError,
+    SceneState,
+)
+
+
+def _example(cls: type[m.Message]) -> m.Message:
+    """A non-default instance of every message type."""
+    rng = np.random.default_rng(0)
+    if cls is ImuSample:
+        q = rng.normal(size=4)
+        return ImuSample(hand_quat=q / np.linalg.norm(q), src_t_ns=123)
+    if cls is SceneState:
+        return SceneState(names=["bottle", "phone"],
+                          poses=np.array([0.5, 0, 0.8, 1, 0, 0, 0, 0.6, 0.1, 0.8, 0, 0, 0, 1.0]))
+    if cls is m.Metrics:
+        return m.Metrics(service="x", counters={"a.received": 3}, latency_ms={"age_p50": 0.2},
+                         values={"mode": "running"})
+    if cls is m.ControlRequest:
+        return m.ControlRequest(action="arm", args={"seed": 3})
+    if cls is m.ControlReply:
+        return m.ControlReply(ok=False, message="no", mode="idle")
+    msg = cls()
+    for name in ("q_rad", "fibres", "keypoints_m", "forces_n", "dq_rad_s"):
+        if hasattr(msg, name):
+            arr = getattr(msg, name)
+            setattr(msg, name, rng.uniform(0.0, 0.5, size=len(arr)))
+    return msg
+
+
+@pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_every_message_round_trips(cls):
+    msg = _example(cls).stamped(7)
+    back = cls.decode(msg.encode())
+    assert back.seq == 7 and back.t_ns == msg.t_ns
+    for name, value in msg.to_dict().items():
+        if name == "v":
+            continue
+        got = getattr(back, name)
+        if isinstance(got, np.ndarray):
+            np.testing.assert_array_equal(got, np.asarray(value))
+        else:
+            assert got == value
+
+
+@pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_plain_msgpack_reads_what_we_send(cls):
+    msg = _example(cls).stamped(1)
+    obj = msgpack.unpackb(msg.encode())  # no project code: what another language sees
+    assert obj["v"] == m.SCHEMA_VERSION
+    assert isinstance(obj["t_ns"], int)
+    for value in obj.values():
+        assert isinstance(value, int | float | str | bool | list | dict)
+
+
+def _imu_dict(**changes):
+    d = ImuSample().stamped(1).to_dict()
+    d.update(changes)
+    return d
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "reason"),
+    [
+        ({"hand_quat": [1.0, 0.0, 0.0]}, "hand_quat", "expected 4 elements"),
+        ({"hand_quat": [1.0, 0.0, 0.0, "x"]}, "hand_quat", "must be numbers"),
+        ({"hand_quat": [math.nan, 0.0, 0.0, 0.0]}, "hand_quat", "NaN or Inf"),
+        ({"hand_quat": [math.inf, 0.0, 0.0, 0.0]}, "hand_quat", "NaN or Inf"),
+        ({"hand_quat": [1.0, 0.0, 0.0, 0.5]}, "hand_quat", "is not 1"),
+        ({"hand_quat": "1,0,0,0"}, "hand_quat", "expected an array"),
+        ({"v": 99}, "v", "unknown schema version"),
+        ({"v": None}, "v", "missing schema version"),
+        ({"seq": 1.5}, "seq", "expected an int"),
+        ({"seq": -1}, "seq", "below minimum"),
+    ],
+)
+def test_each_rejection_class_names_field_and_reason(changes, field, reason):
+    with pytest.raises(MessageError) as info:
+        ImuSample.decode(msgpack.packb(_imu_dict(**changes)))
+    assert info.value.field == field
+    assert reason in info.value.reason
+    assert field in str(info.value)
+
+
+def test_missing_field_is_named():
+    d = _imu_dict()
+    del d["forearm_quat"]
+    with pytest.raises(MessageError, match="forearm_quat: missing"):
+        ImuSample.decode(msgpack.packb(d))
+
+
+def test_out_of_range_feedback_force_is_rejected():
+    d = FingertipFeedback().stamped(1).to_dict()
+    d["forces_n"] = [0.0, 0.0, 7.0, 0.0, 0.0]  # above the exoskeleton's 6.5 N
+    with pytest.raises(MessageError, match="above maximum"):
+        FingertipFeedback.decode(msgpack.packb(d))
+    d["forces_n"] = [0.0, -0.1, 0.0, 0.0, 0.0]
+    with pytest.raises(MessageError, match="below minimum"):
+        FingertipFeedback.decode(msgpack.packb(d))
+
+
+def test_unknown_choice_is_rejected_with_the_valid_ones():
+    d = ArmTarget().stamped(1).to_dict()
+    d["status"] = "fine"
+    with pytest.raises(MessageError, match="not one of"):
+        ArmTarget.decode(msgpack.packb(d))
+
+
+def test_scene_poses_must_match_names():
+    d = SceneState(names=["a"], poses=np.array([0, 0, 0, 1, 0, 0, 0.0])).to_dict()
+    d["names"] = ["a", "b"]
+    with pytest.raises(MessageError, match="need 7 each"):
+        SceneState.decode(msgpack.packb(d))
+
+
+@pytest.mark.parametrize("payload", [b"", b"\xc1", b"\x93\x01\x02\x03", b"garbage bytes!",
+                                     msgpack.packb([1, 2]), msgpack.packb({1: 2})])
+def test_non_message_bytes_are_rejected(payload):
+    with pytest.raises(MessageError) as info:
+        HandKeypoints.decode(payload)
+    assert info.value.field in ("<payload>", "v")
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.binary(max_size=300))
+def test_fuzzed_bytes_raise_only_message_error(payload):
+    for cls in ALL_MESSAGES:
+        try:
+            cls.decode(payload)
+        except MessageError:
+            pass
+
+
+_leaf = st.one_of(st.none(), st.booleans(), st.integers(-(2**63), 2**64 - 1), st.floats(),
+                  st.text(max_size=5), st.binary(max_size=5))
+_values = st.recursive(_leaf, lambda c: st.lists(c, max_size=5) | st.dictionaries(
+    st.text(max_size=5), c, max_size=4), max_leaves=20)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(ALL_MESSAGES), st.data())
+def test_fuzzed_well_formed_maps_raise_only_message_error(cls, data):
+    d = _example(cls).stamped(1).to_dict()
+    key = data.draw(st.sampled_from(sorted(d)))
+    d[key] = data.draw(_values)
+    try:
+        cls.decode(msgpack.packb(d, use_bin_type=True))
+    except MessageError:
+        pass
+
+
+def test_key_table_finds_message_types():
+    assert m.message_type_for_key("robot/state") is m.RobotState
+    assert m.message_type_for_key("metrics/hand_mapper") is m.Metrics
+    assert m.message_type_for_key("nothing/here") is None
+    with pytest.raises(MessageError):
+        m.decode_any(b"", "nothing/here")
