@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Set up dexteleop on a fresh machine with Python 3.11: system packages (when root), a
+# virtualenv in .venv, and the project installed into it in editable mode.
+#   bash scripts/setup.sh          runtime only      (then: .venv/bin/teleop up)
+#   bash scripts/setup.sh dev      + test tools      (then: .venv/bin/python -m pytest)
+#   bash scripts/setup.sh dev peer + benchmark peers (dexi-rs, dex-retargeting + torch)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+extras=()
+for arg in "$@"; do
+  case "$arg" in
+    dev|peer) extras+=("$arg") ;;
+    *) echo "setup.sh: unknown option '$arg' (use: dev, peer)" >&2; exit 2 ;;
+  esac
+done
+
+# System packages: offscreen rendering (osmesa/egl), network namespaces (iproute2), the local
+# Docker base image (debootstrap). Only installed when missing and when we are root.
+need=()
+for pkg in libosmesa6 libegl1 libgl1 iproute2 debootstrap openssl; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+done
+if ((${#need[@]})); then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing system packages: ${need[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
+  else
+    echo "setup: missing system packages (install them for rendering/deploy tests): ${need[*]}" >&2
+  fi
+fi
+
+PY=${PYTHON:-python3.11}
+command -v "$PY" >/dev/null || PY=python3
+"$PY" -c 'import sys; assert sys.version_info[:2] == (3, 11), f"need Python 3.11, have {sys.version}"'
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+spec="."
+if ((${#extras[@]})); then spec=".[$(IFS=,; echo "${extras[*]}")]"; fi
+.venv/bin/python -m pip install -q -e "$spec"
+echo "setup: done ($spec in .venv)"
