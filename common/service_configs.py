@@ -74,6 +74,46 @@ class ExoskeletonDriverConfig(ServiceConfig):
 
 @register("robot_driver")
 class RobotDriverConfig(ServiceConfig):
-    """The robot (MuJoCo simulation or hardware) behind the safety layer."""
+    """The robot (MuJoCo simulation or hardware) behind the safety layer.
+
+    Rates are divided down from ``control_rate_hz`` (each publication happens every k-th
+    control tick), so choose rates that divide it. Safety values: design.md "Safety".
+    """
 
     backend: str = "mujoco"
+    """``mujoco`` (simulated robot) or a registered hardware backend (see
+    ``common.robot_backend``)."""
+    objects: list[str] = Field(default_factory=lambda: ["bottle"])
+    """Scene objects of the ``mujoco`` backend (e.g. ``["bottle"]``, ``["phone"]``)."""
+    scene_seed: int = Field(0, ge=0)
+    """Seed of the object placement at start (``control/scene_reset`` may pass another)."""
+    auto_arm: bool = False
+    """Arm at start (``teleop up``); otherwise the driver starts idle and waits for control/arm."""
+    control_rate_hz: float = Field(500.0, ge=50.0, le=2000.0)
+    """Servo loop: safety update, command to the backend, physics pacing [Hz]."""
+    state_rate_hz: float = Field(125.0, ge=100.0, le=1000.0)
+    """``robot/state`` rate [Hz] (≥ 100)."""
+    force_rate_hz: float = Field(250.0, ge=200.0, le=1000.0)
+    """``robot/fingertip_force`` rate [Hz] (≥ 200)."""
+    scene_rate_hz: float = Field(31.25, gt=0.0, le=250.0)
+    """``robot/scene`` rate [Hz] (simulation only)."""
+    hold_timeout_s: float = Field(0.1, gt=0.0)
+    """No fresh valid command for this long → hold position [s]."""
+    estop_timeout_s: float = Field(1.0, gt=0.0)
+    """No command for this long → e-stop, latched until control/reset + control/arm [s]."""
+    speed_scale: float = Field(1.0, gt=0.0, le=1.0)
+    """Fraction of the model's joint speed limits commands may use."""
+    rearm_speed_fraction: float = Field(0.5, gt=0.0, le=1.0)
+    """Fraction of that speed used after arming until the command has caught up."""
+    limit_margin_rad: float = Field(0.005, ge=0.0, le=0.1)
+    """Commands stay this far inside the model's joint limits [rad]."""
+    max_catch_up_steps: int = Field(8, ge=1, le=100)
+    """Physics steps one control tick may run to catch up with the wall clock; beyond that
+    the simulation drops time (counted as ``sim.dropped_steps``) rather than lag forever."""
+
+    @model_validator(mode="after")
+    def _estop_after_hold(self) -> RobotDriverConfig:
+        if self.estop_timeout_s <= self.hold_timeout_s:
+            raise ValueError(f"estop_timeout_s ({self.estop_timeout_s}) must be longer than "
+                             f"hold_timeout_s ({self.hold_timeout_s})")
+        return self
