@@ -1,0 +1,231 @@
+"""A simulated operator: looks at the scene, plans in human coordinates, moves arm and hand.
+
+Like a person at the operator station, the :class:`SimOperator` sees the robot hand and
+the objects (``robot/scene``, ``robot/state``), feels the exoskeleton
+(``operator/feedback``) and moves its own body: a 7-DoF arm (→ three IMU quaternions) and
+a 20-DoF hand (→ 19 glove fibres). It knows the arm mapping only as a person would — its
+belief of eq 7's per-axis scale ρ and of the body→robot rotation — and inverts that belief
+to turn a wanted robot-hand displacement into a human-hand displacement, then solves its
+own arm IK. It corrects from what it sees (a closed loop on the observed robot hand, like
+visual feedback), so mapping errors still show as slower or curved approaches, not as a
+perfect replay of the robot's own targets.
+
+Pure logic: :meth:`SimOperator.tick` takes an :class:`Observation` and returns the human
+posture, the device readings and any control :class:`Event` (calibrate, clutch) that the
+capture service should perform. No zenoh here; unit tests drive it directly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from common.human.arm import ArmShape
+from common.human.hand import HandModel, default_hand
+from common.rotations import quat_to_matrix
+from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK
+from common.sim.operator_devices import SimWearables, WearableParams
+
+__all__ = [
+    "Event",
+    "Observation",
+    "OperatorBeliefs",
+    "OperatorOutput",
+    "OperatorParams",
+    "SimOperator",
+]
+
+
+class OperatorBeliefs(BaseModel):
+    """What the operator believes the arm mapping (eq 7) does: its model to invert.
+
+    ``robot Δp = diag(rho) · R_robot_from_body · human Δp``. A person learns roughly this
+    from practice; leaving it slightly wrong shows how visual correction copes.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    rho: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Eq 7 per-axis scale (robot axes)."""
+    q_robot_from_body: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    """Rotation from the operator's body frame to the robot base frame [w, x, y, z]."""
+
+    def matrix(self) -> np.ndarray:
+        """``M`` (3×3) with robot Δp = M · human Δp."""
+        return np.diag(self.rho) @ quat_to_matrix(np.asarray(self.q_robot_from_body, float))
+
+
+class OperatorParams(BaseModel):
+    """How the simulated operator behaves (gains, speeds, calibration timing, force loop)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    beliefs: OperatorBeliefs = Field(default_factory=OperatorBeliefs)
+    wearables: WearableParams = Field(default_factory=WearableParams)
+    visual_gain_per_s: float = Field(
+        2.5, gt=0.0, description="closed-loop correction rate on the observed robot hand [1/s]")
+    hand_speed_m_s: float = Field(0.25, gt=0.0, description="largest human hand speed [m/s]")
+    force_feedback: bool = Field(
+        True, description="close the hand until the felt force reaches force_threshold_n")
+    force_threshold_n: float = Field(
+        1.2, gt=0.0, le=6.5, description="felt fingertip force that ends a grasp closure [N]")
+    calibration_hold_s: float = Field(1.0, gt=0.0, description="time in each calibration pose")
+    grasp_squeeze: float = Field(
+        0.15, ge=0.0, le=1.0, description="extra closure past first felt contact (0..1)")
+
+
+class Event(NamedTuple):
+    """A control action the operator performs now (``teleop/<rig>/control/<action>``)."""
+
+    action: str
+    args: dict[str, Any]
+
+
+@dataclass
+class Observation:
+    """What the operator sees and feels at one instant.
+
+    Attributes:
+        t_s: session time [s] (monotonic, from the operator's start).
+        robot_mode: mode on ``robot/state`` ("" until one arrived).
+        hand_pos_m: robot palm centre in the robot base frame [m] (None until seen).
+        hand_rot: robot palm frame axes (3×3 columns) in the base frame (None until seen).
+        objects: name → pose ``[x, y, z, qw, qx, qy, qz]`` in the base frame ([m]).
+        felt_force_n: fingertip forces the exoskeleton renders (thumb … little) [N].
+    """
+
+    t_s: float
+    robot_mode: str = ""
+    hand_pos_m: np.ndarray | None = None
+    hand_rot: np.ndarray | None = None
+    objects: dict[str, np.ndarray] = field(default_factory=dict)
+    felt_force_n: np.ndarray = field(default_factory=lambda: np.zeros(5))
+
+
+class OperatorOutput(NamedTuple):
+    """One tick of the operator: posture [rad], device readings, phase and events."""
+
+    q7_rad: np.ndarray
+    q20_rad: np.ndarray
+    imu_quats: np.ndarray
+    glove_fibres: np.ndarray
+    phase: str
+    events: list[Event]
+
+
+class SimOperator:
+    """The operator's state machine: runs a task (a list of steps) tick by tick.
+
+    Args:
+        task: the steps to perform (``common.sim.operator_tasks.build_task``).
+        params: behaviour and device imperfections.
+        arm_shape, hand: the operator's body (adult defaults).
+    """
+
+    def __init__(self, task: list, params: OperatorParams | None = None,
+                 arm_shape: ArmShape | None = None, hand: HandModel | None = None) -> None:
+        self.params = params or OperatorParams()
+        self.ik = HumanArmIK(arm_shape)
+        self.hand = hand or default_hand()
+        self.wearables = SimWearables(self.params.wearables, self.ik.arm)
+        self.M = self.params.beliefs.matrix()
+        self.M_inv = np.linalg.inv(self.M)
+        self.q7 = np.zeros(7)  # the calibration pose: arm hanging, palm toward the body
+        self.q20 = self.hand.pose("flat")
+        self.hand_cmd_m, _, _ = self.ik.forward(self.q7)
+        self.palm_quat_cmd = self.ik.palm_quat(READY_POSE_RAD)
+        self.arm_in_cartesian = False  # joint-space moves (calibration) until engaged
+        self.robot_target_m: np.ndarray | None = None
+        self.steps = list(task)
+        self.index = -1
+        self.events: list[Event] = []
+        self.result: dict[str, Any] = {"failed_step": None}
+        self.finished = False
+        self._reach_m = 0.97 * (self.ik.arm.shape.upper_arm_m + self.ik.arm.shape.forearm_m
+                                + self.ik.arm.shape.hand_m)
+        self._shoulder = np.asarray(self.ik.arm.shape.shoulder_pos_m, float)
+        self._last_t_s: float | None = None
+
+    # ------------------------------------------------------------------ public
+    @property
+    def phase(self) -> str:
+        """Name of the step being performed ("done" at the end, "failed:<step>" on timeout)."""
+        if self.finished:
+            failed = self.result["failed_step"]
+            return "done" if failed is None else f"failed:{failed}"
+        if self.index < 0:
+            return "start"
+        return self.steps[self.index].name
+
+    def emit(self, action: str, **args: Any) -> None:
+        """Queue a control action for the capture service to perform."""
+        self.events.append(Event(action, args))
+
+    def tick(self, obs: Observation) -> OperatorOutput:
+        """Advance by one control period: perceive, decide, move; returns the readings."""
+        dt = 0.0 if self._last_t_s is None else max(0.0, obs.t_s - self._last_t_s)
+        self._last_t_s = obs.t_s
+        if self.index < 0:
+            self._next_step(obs)
+        while not self.finished:
+            step = self.steps[self.index]
+            status = step.update(self, obs, dt)
+            if status is None:  # still running
+                break
+            if status is False:
+                self.result["failed_step"] = step.name
+                self.finished = True
+                break
+            self._next_step(obs)
+        if self.arm_in_cartesian:
+            self._servo(obs, dt)
+        events, self.events = self.events, []
+        return OperatorOutput(self.q7.copy(), self.q20.copy(),
+                              self.wearables.imu_quats(self.q7, obs.t_s),
+                              self.wearables.glove_fibres(self.q20), self.phase, events)
+
+    # ------------------------------------------------------------------ motion
+    def hand_pos_body_m(self) -> np.ndarray:
+        """Where the operator's palm centre is now (body frame [m])."""
+        return self.ik.forward(self.q7)[0]
+
+    def robot_error_m(self, obs: Observation) -> float:
+        """Distance between the robot-frame target and the observed robot hand [m]."""
+        if self.robot_target_m is None or obs.hand_pos_m is None:
+            return float("inf")
+        return float(np.linalg.norm(self.robot_target_m - obs.hand_pos_m))
+
+    def _servo(self, obs: Observation, dt: float) -> None:
+        """Visual servo: move the human hand so that the observed robot hand nears the target."""
+        p = self.params
+        if self.robot_target_m is not None and obs.hand_pos_m is not None and dt > 0.0:
+            err_robot = self.robot_target_m - obs.hand_pos_m
+            v_human = p.visual_gain_per_s * (self.M_inv @ err_robot)
+            speed = float(np.linalg.norm(v_human))
+            if speed > p.hand_speed_m_s:
+                v_human *= p.hand_speed_m_s / speed
+            self.hand_cmd_m = self.hand_cmd_m + v_human * dt
+        # A person cannot reach past arm's length: keep the command inside the reach.
+        off = self.hand_cmd_m - self._shoulder
+        dist = float(np.linalg.norm(off))
+        if dist > self._reach_m:
+            self.hand_cmd_m = self._shoulder + off * (self._reach_m / dist)
+        res = self.ik.solve(self.q7, self.hand_cmd_m, self.palm_quat_cmd)
+        self.q7 = res.q7_rad
+        # Anti-windup: the command never runs more than 3 cm ahead of the real hand.
+        actual = self.ik.forward(self.q7)[0]
+        lead = self.hand_cmd_m - actual
+        n = float(np.linalg.norm(lead))
+        if n > 0.03:
+            self.hand_cmd_m = actual + lead * (0.03 / n)
+
+    def _next_step(self, obs: Observation) -> None:
+        self.index += 1
+        if self.index >= len(self.steps):
+            self.finished = True
+            self.index = len(self.steps) - 1
+            return
+        self.steps[self.index].start(self, obs)

@@ -1,0 +1,443 @@
+"""What the simulated operator does: calibration, then a task made of small steps.
+
+A task is a list of :class:`Step` objects (one short class per kind of motion, as mink has
+one per task): hold a posture, wait for the robot, engage the clutch, reach a point next
+to an object, shape or close the hand (until a felt force, with force feedback), move by
+an offset, hold, release. :func:`build_task` assembles the standard sequences —
+``grasp_<object>`` (reach, grasp, lift, hold), ``pinch_phone`` and ``stack_blocks`` —
+from what a person knows about each object (:data:`OBJECTS`: its size and how to hold it).
+
+A step's :meth:`Step.update` returns None while running, True when done and False when it
+failed (timed out far from its goal); the operator then stops and reports the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.human.hand import HandModel
+from common.sim.operator import Event, Observation, OperatorParams, SimOperator
+from common.sim.operator_arm import READY_POSE_RAD
+
+__all__ = [
+    "OBJECTS",
+    "TASK_NAMES",
+    "CloseHand",
+    "Engage",
+    "Hold",
+    "MoveBy",
+    "ObjectInfo",
+    "Posture",
+    "Reach",
+    "ShapeHand",
+    "Step",
+    "WaitFor",
+    "build_task",
+]
+
+TargetFn = Callable[[SimOperator, Observation], np.ndarray | None]
+
+
+def _min_jerk(s: float) -> float:
+    """Minimum-jerk profile on [0, 1]: how people move between two postures."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+class Step:
+    """One motion of the operator. Subclasses override :meth:`update` (and :meth:`start`)."""
+
+    def __init__(self, name: str, timeout_s: float | None = None) -> None:
+        self.name = name
+        self.timeout_s = timeout_s
+        self.t0_s = 0.0
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        """Called once when the step begins."""
+        self.t0_s = obs.t_s
+
+    def elapsed_s(self, obs: Observation) -> float:
+        """Time since the step began [s]."""
+        return obs.t_s - self.t0_s
+
+    def timed_out(self, obs: Observation) -> bool:
+        """True once ``timeout_s`` has passed."""
+        return self.timeout_s is not None and self.elapsed_s(obs) > self.timeout_s
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        """Advance; None while running, True when done, False when failed."""
+        raise NotImplementedError
+
+
+class Posture(Step):
+    """Move the joints to a posture (minimum jerk), hold it; optionally emit an event in it."""
+
+    def __init__(self, name: str, q7_rad: np.ndarray, q20_rad: np.ndarray, move_s: float,
+                 hold_s: float, event: Event | None = None, event_at_s: float = 0.0) -> None:
+        super().__init__(name)
+        self.q7_goal = np.asarray(q7_rad, float)
+        self.q20_goal = np.asarray(q20_rad, float)
+        self.move_s, self.hold_s = move_s, hold_s
+        self.event, self.event_at_s = event, event_at_s
+        self._sent = False
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        op.arm_in_cartesian = False
+        self.q7_from, self.q20_from = op.q7.copy(), op.q20.copy()
+        self._sent = False
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        t = self.elapsed_s(obs)
+        s = _min_jerk(t / self.move_s) if self.move_s > 0 else 1.0
+        op.q7 = self.q7_from + s * (self.q7_goal - self.q7_from)
+        op.q20 = self.q20_from + s * (self.q20_goal - self.q20_from)
+        if self.event is not None and not self._sent and t >= self.move_s + self.event_at_s:
+            op.events.append(self.event)
+            self._sent = True
+        if t >= self.move_s + self.hold_s:
+            op.hand_cmd_m = op.hand_pos_body_m()
+            return True
+        return None
+
+
+class WaitFor(Step):
+    """Wait until ``ready(obs)``; fail after ``timeout_s``."""
+
+    def __init__(self, name: str, ready: Callable[[Observation], bool],
+                 timeout_s: float) -> None:
+        super().__init__(name, timeout_s)
+        self.ready = ready
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        if self.ready(obs):
+            return True
+        return False if self.timed_out(obs) else None
+
+
+class Engage(Step):
+    """Engage the arm clutch at the current posture and hold still while the mapper latches."""
+
+    def __init__(self, name: str = "engage", settle_s: float = 0.6) -> None:
+        super().__init__(name)
+        self.settle_s = settle_s
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        op.emit("clutch", engage=True)
+        op.hand_cmd_m = op.hand_pos_body_m()
+        op.palm_quat_cmd = op.ik.palm_quat(op.q7)
+        op.robot_target_m = None
+        op.arm_in_cartesian = True
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        return True if self.elapsed_s(obs) >= self.settle_s else None
+
+
+class Reach(Step):
+    """Bring the robot hand to ``target(op, obs)`` (robot base frame [m]) by visual servoing.
+
+    Done once within ``tol_m`` for ``settle_s``. ``track`` re-reads the target every tick
+    (follow the object); otherwise it is fixed at the start. On timeout the step fails only
+    if the hand is still more than ``3 · tol_m`` away (a person would accept close enough).
+    """
+
+    def __init__(self, name: str, target: TargetFn, tol_m: float = 0.01, settle_s: float = 0.3,
+                 timeout_s: float = 15.0, track: bool = False) -> None:
+        super().__init__(name, timeout_s)
+        self.target, self.tol_m, self.settle_s, self.track = target, tol_m, settle_s, track
+        self._inside_since: float | None = None
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        self._inside_since = None
+        goal = self.target(op, obs)
+        if goal is not None:
+            op.robot_target_m = np.asarray(goal, float)
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        if self.track or op.robot_target_m is None:
+            goal = self.target(op, obs)
+            if goal is not None:
+                op.robot_target_m = np.asarray(goal, float)
+        err = op.robot_error_m(obs)
+        if err <= self.tol_m:
+            if self._inside_since is None:
+                self._inside_since = obs.t_s
+            if obs.t_s - self._inside_since >= self.settle_s:
+                return True
+        else:
+            self._inside_since = None
+        if self.timed_out(obs):
+            return err <= 3.0 * self.tol_m
+        return None
+
+
+class MoveBy(Reach):
+    """Move the robot hand by ``delta_m`` (robot base frame) from where the last target was."""
+
+    def __init__(self, name: str, delta_m: tuple[float, float, float], tol_m: float = 0.01,
+                 settle_s: float = 0.2, timeout_s: float = 10.0) -> None:
+        self.delta_m = np.asarray(delta_m, float)
+        super().__init__(name, self._goal, tol_m, settle_s, timeout_s, track=False)
+        self._base: np.ndarray | None = None
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        if op.robot_target_m is not None:
+            self._base = op.robot_target_m.copy()
+        else:
+            self._base = None if obs.hand_pos_m is None else obs.hand_pos_m.copy()
+        super().start(op, obs)
+
+    def _goal(self, op: SimOperator, obs: Observation) -> np.ndarray | None:
+        if self._base is None and obs.hand_pos_m is not None:
+            self._base = obs.hand_pos_m.copy()
+        return None if self._base is None else self._base + self.delta_m
+
+
+class ShapeHand(Step):
+    """Move the fingers to a posture over ``duration_s`` (minimum jerk); the arm keeps servoing."""
+
+    def __init__(self, name: str, q20_rad: np.ndarray, duration_s: float) -> None:
+        super().__init__(name)
+        self.q20_goal = np.asarray(q20_rad, float)
+        self.duration_s = duration_s
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        self.q20_from = op.q20.copy()
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        s = _min_jerk(self.elapsed_s(obs) / self.duration_s)
+        op.q20 = self.q20_from + s * (self.q20_goal - self.q20_from)
+        return True if s >= 1.0 else None
+
+
+class CloseHand(Step):
+    """Close toward ``q20_grasp`` over ``duration_s``.
+
+    With force feedback on (``OperatorParams.force_feedback``) the operator stops closing when
+    the felt force on any fingertip reaches ``force_threshold_n``, then squeezes a little
+    further (``grasp_squeeze`` of the remaining closure) and keeps that grip. Without it, the
+    hand closes all the way, as a person would without feeling the object.
+    """
+
+    def __init__(self, name: str, q20_grasp: np.ndarray, duration_s: float = 1.5) -> None:
+        super().__init__(name)
+        self.q20_goal = np.asarray(q20_grasp, float)
+        self.duration_s = duration_s
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        self.q20_from = op.q20.copy()
+        self.closure = 0.0
+        self.stop_at: float | None = None
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        p = op.params
+        rate = 1.0 / self.duration_s
+        if p.force_feedback and self.stop_at is None and \
+                float(np.max(obs.felt_force_n)) >= p.force_threshold_n:
+            self.stop_at = min(1.0, self.closure + p.grasp_squeeze * (1.0 - self.closure) + 0.05)
+            op.result["contact_closure"] = round(self.closure, 3)
+        limit = 1.0 if self.stop_at is None else self.stop_at
+        self.closure = min(limit, self.closure + rate * dt)
+        op.q20 = self.q20_from + self.closure * (self.q20_goal - self.q20_from)
+        return True if self.closure >= limit else None
+
+
+class Hold(Step):
+    """Keep still (the arm keeps servoing on its target) for ``duration_s``."""
+
+    def __init__(self, name: str, duration_s: float) -> None:
+        super().__init__(name)
+        self.duration_s = duration_s
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        return True if self.elapsed_s(obs) >= self.duration_s else None
+
+
+# --------------------------------------------------------------------------- objects
+
+
+@dataclass(frozen=True)
+class ObjectInfo:
+    """What the operator knows of an object (robot scale).
+
+    Attributes:
+        half_width_m: half its width across the grasp (radius of a bottle) [m].
+        grasp_height_m: height of the grasp point above the object's reported position [m].
+        grip: "power" (wrap the hand around it) or "pinch" (thumb against index).
+        diameter_m: size to shape a power grasp for [m].
+    """
+
+    half_width_m: float
+    grasp_height_m: float = 0.0
+    grip: str = "power"
+    diameter_m: float = 0.07
+
+
+#: Sizes a person would estimate by eye. Names are robot/scene object names.
+OBJECTS: dict[str, ObjectInfo] = {
+    "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.0, diameter_m=0.07),
+    "phone": ObjectInfo(half_width_m=0.0045, grasp_height_m=0.0, grip="pinch",
+                        diameter_m=0.009),
+    "red_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
+    "green_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
+    "yellow_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
+    "cleanser": ObjectInfo(half_width_m=0.03, diameter_m=0.06),
+    "flashlight": ObjectInfo(half_width_m=0.02, diameter_m=0.04),
+    "wine_glass": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
+    "cup": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
+}
+
+ROBOT_TO_HUMAN_SCALE = 1.0 / 1.5  # the robot hand is about 1.5× a human hand (eq 2's α)
+
+
+def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02) -> TargetFn:
+    """Palm-centre target beside object ``name``: the palm facing it, ``standoff_m`` away.
+
+    The palm faces its frame's −z, so the palm centre goes on the object's +z_palm side; it
+    is shifted back along the fingers by ``lead_m`` so the object sits under the fingers'
+    proximal links, where a power grasp wraps.
+    """
+    info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
+    frame: dict[str, np.ndarray] = {}
+
+    def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
+        pose = obs.objects.get(name)
+        if pose is None or obs.hand_rot is None:
+            return None
+        if "rot" not in frame:  # the approach direction a person picks once, at the start
+            frame["rot"] = obs.hand_rot.copy()
+        R = frame["rot"]
+        dorsal, fingers = R[:, 2], R[:, 0]
+        centre = np.asarray(pose[:3], float) + np.array([0.0, 0.0, info.grasp_height_m])
+        return centre + dorsal * (info.half_width_m + standoff_m) - fingers * lead_m
+
+    return target
+
+
+def _place_point(xy_m: tuple[float, float], z_m: float) -> TargetFn:
+    def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
+        if op.robot_target_m is None:
+            return None
+        return np.array([xy_m[0], xy_m[1], z_m])
+
+    return target
+
+
+def _robot_running(obs: Observation) -> bool:
+    return obs.robot_mode == "running" and obs.hand_pos_m is not None
+
+
+def calibration_steps(params: OperatorParams, hand: HandModel) -> list[Step]:
+    """The operator's calibration routine, then the working posture and clutch engage.
+
+    IMU calibration pose (arm hanging, palm toward the body), then the glove's flat-hand and
+    fist poses, each held for ``calibration_hold_s`` with the calibrate call half-way
+    through, so the mapper averages readings taken in the pose.
+    """
+    hold = params.calibration_hold_s
+    q7_zero = np.zeros(7)
+    open_hand = hand.pose("open")
+    return [
+        Posture("imu_calibration", q7_zero, open_hand, 0.3, hold,
+                Event("calibrate", {"what": "imu"}), 0.5 * hold),
+        Posture("glove_flat", q7_zero, hand.pose("flat"), 0.5, hold,
+                Event("calibrate", {"what": "glove", "pose": "flat"}), 0.5 * hold),
+        Posture("glove_fist", q7_zero, hand.pose("fist"), 0.7, hold,
+                Event("calibrate", {"what": "glove", "pose": "fist"}), 0.5 * hold),
+        Posture("ready", READY_POSE_RAD, open_hand, 2.0, 0.3),
+        WaitFor("wait_robot", _robot_running, timeout_s=30.0),
+        Engage(),
+    ]
+
+
+def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float) -> list[Step]:
+    info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
+    d_human = info.diameter_m * ROBOT_TO_HUMAN_SCALE
+    preshape = hand.power_grasp(min(0.15, max(0.09, 1.6 * d_human)))
+    preshape[4:] *= 0.35  # fingers mostly open; the thumb already abducted to the far side
+    grasp = hand.power_grasp(max(0.01, 0.55 * d_human))  # tighter than the object: squeeze
+    return [
+        ShapeHand("preshape", preshape, 0.8),
+        Reach("approach", _grasp_point(name, 0.08), tol_m=0.02, settle_s=0.2, timeout_s=20.0),
+        Reach("reach", _grasp_point(name, 0.012), tol_m=0.012, settle_s=0.4, timeout_s=15.0),
+        CloseHand("grasp", grasp, duration_s=1.8),
+        Hold("settle_grip", 0.4),
+        MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0),
+        Hold("hold", hold_s),
+    ]
+
+
+def _pinch_steps(name: str, hand: HandModel, lift_m: float, hold_s: float,
+                 finger: str = "index") -> list[Step]:
+    pinch = hand.pose(f"pinch_{finger}")
+    preshape = 0.35 * pinch
+    preshape[0] = pinch[0]  # thumb opposed, ready to meet the finger
+    return [
+        ShapeHand("preshape", preshape, 0.8),
+        Reach("approach", _grasp_point(name, 0.08, lead_m=-0.04), tol_m=0.02, timeout_s=20.0),
+        Reach("reach", _grasp_point(name, 0.0, lead_m=-0.04), tol_m=0.01, settle_s=0.4),
+        CloseHand("pinch", pinch, duration_s=1.5),
+        Hold("settle_grip", 0.4),
+        MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015),
+        Hold("hold", hold_s),
+    ]
+
+
+def _stack_steps(hand: HandModel, blocks: tuple[str, ...], place_xy: tuple[float, float],
+                 table_z_m: float, block_m: float) -> list[Step]:
+    steps: list[Step] = []
+    pinch = hand.pose("pinch_index")
+    for level, name in enumerate(blocks):
+        z_place = table_z_m + block_m * (level + 0.5) + 0.005
+        steps += [
+            ShapeHand(f"{name}:open", 0.3 * pinch, 0.6),
+            Reach(f"{name}:approach", _grasp_point(name, 0.08, lead_m=-0.04), tol_m=0.02),
+            Reach(f"{name}:reach", _grasp_point(name, 0.0, lead_m=-0.04), tol_m=0.01),
+            CloseHand(f"{name}:pinch", pinch, duration_s=1.2),
+            MoveBy(f"{name}:lift", (0.0, 0.0, block_m * (level + 1) + 0.06)),
+            Reach(f"{name}:carry", _place_point(place_xy, z_place + 0.04), tol_m=0.012),
+            MoveBy(f"{name}:lower", (0.0, 0.0, -0.04), tol_m=0.008),
+            ShapeHand(f"{name}:release", 0.3 * pinch, 0.6),
+            MoveBy(f"{name}:retreat", (0.0, 0.0, 0.08)),
+        ]
+    return steps
+
+
+TASK_NAMES: tuple[str, ...] = ("grasp_bottle", "pinch_phone", "stack_blocks") + tuple(
+    f"grasp_{n}" for n in OBJECTS if OBJECTS[n].grip == "power" and n != "bottle")
+
+
+def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: float = 0.12,
+               hold_s: float = 6.5, stack_place_xy: tuple[float, float] = (0.6, -0.2),
+               table_z_m: float = 0.0, block_m: float = 0.05,
+               calibrate: bool = True) -> list[Step]:
+    """The steps of ``task`` (``grasp_<object>``, ``pinch_phone``, ``stack_blocks``).
+
+    Args:
+        lift_m: how high to lift [m] (the success criterion wants ≥ 0.05 m).
+        hold_s: how long to hold it up [s] (the criterion wants ≥ 5 s).
+        stack_place_xy, table_z_m, block_m: where the stack goes, the table height and
+            block edge [m] (robot base frame).
+        calibrate: start with the calibration routine and clutch engage.
+
+    Raises:
+        KeyError: unknown task, listing the valid ones.
+    """
+    if task == "pinch_phone":
+        body = _pinch_steps("phone", hand, lift_m, hold_s)
+    elif task == "stack_blocks":
+        body = _stack_steps(hand, ("red_block", "green_block", "yellow_block"),
+                            stack_place_xy, table_z_m, block_m)
+    elif task.startswith("grasp_"):
+        body = _power_grasp_steps(task.removeprefix("grasp_"), hand, lift_m, hold_s)
+    else:
+        raise KeyError(f"unknown operator task {task!r}; tasks: {', '.join(TASK_NAMES)} "
+                       "(or grasp_<object name on robot/scene>)")
+    return (calibration_steps(params, hand) if calibrate else []) + body

@@ -1,0 +1,193 @@
+"""Simulated operator: human arm IK, wearables, and the task state machine in a fake loop.
+
+The fake loop stands in for the mappers and the robot: it calibrates the IMUs from the
+readings the operator sends in the calibration pose, maps the hand position change with
+eq 5–7 (its own, true, ρ and rotation, which the operator only believes it knows) and
+moves a "robot hand" there with a first-order lag, as the real stack would.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from common.human.arm import ArmShape, ImuCalibration, hand_position_m
+from common.human.glove import calibrate_two_pose
+from common.human.hand import default_hand
+from common.rotations import quat_from_axis_angle, quat_to_matrix
+from common.sim.operator import Observation, OperatorBeliefs, OperatorParams, SimOperator
+from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK
+from common.sim.operator_devices import SimWearables, WearableParams
+from common.sim.operator_tasks import TASK_NAMES, build_task
+
+DT = 0.01
+BOTTLE = np.array([0.65, 0.10, 0.10])
+
+
+def test_arm_ik_reaches_a_reachable_point_with_the_palm_orientation_kept():
+    ik = HumanArmIK()
+    p0, R0, _ = ik.forward(READY_POSE_RAD)
+    quat0 = ik.palm_quat(READY_POSE_RAD)
+    goal = p0 + np.array([0.12, -0.06, 0.10])
+    q = READY_POSE_RAD.copy()
+    for _ in range(80):
+        res = ik.solve(q, goal, quat0)
+        q = res.q7_rad
+    assert res.pos_err_m < 0.005 and res.rot_err_rad < 0.02
+    assert np.all(q >= ik.lower_rad - 1e-12) and np.all(q <= ik.upper_rad + 1e-12)
+
+
+def test_arm_ik_jacobian_matches_finite_differences():
+    ik = HumanArmIK()
+    q = READY_POSE_RAD + np.array([0.1, -0.05, 0.2, -0.3, 0.2, 0.1, -0.1])
+    _, _, J = ik.forward(q)
+    h = 1e-6
+    for i in range(7):
+        dq = np.zeros(7)
+        dq[i] = h
+        numeric = (ik.forward(q + dq)[0] - ik.forward(q - dq)[0]) / (2 * h)
+        assert np.allclose(J[:3, i], numeric, atol=1e-7)
+
+
+def test_unreachable_point_gives_the_closest_posture_and_reports_the_error():
+    ik = HumanArmIK()
+    q = READY_POSE_RAD.copy()
+    for _ in range(100):
+        res = ik.solve(q, np.array([2.0, 0.0, 0.0]))
+        q = res.q7_rad
+    assert res.pos_err_m == pytest.approx(2.0 - 0.64, abs=0.05)
+
+
+def test_imu_drift_grows_with_time_and_noise_stays_small():
+    w = SimWearables(WearableParams(seed=3, imu_noise_deg=0.0, imu_drift_deg_per_min=2.0))
+    q7 = np.zeros(7)
+    calib = ImuCalibration.from_calibration_pose(w.imu_quats(q7, 0.0))
+    shape = ArmShape()
+    p_start = hand_position_m(calib.link_quats(w.imu_quats(READY_POSE_RAD, 0.0)), shape)
+    p_later = hand_position_m(calib.link_quats(w.imu_quats(READY_POSE_RAD, 120.0)), shape)
+    assert 0.001 < np.linalg.norm(p_later - p_start) < 0.05  # slow: mm to cm over minutes
+    noisy = SimWearables(WearableParams(seed=3, imu_drift_deg_per_min=0.0))
+    calib = ImuCalibration.from_calibration_pose(noisy.imu_quats(q7, 0.0))
+    spread = np.std([hand_position_m(calib.link_quats(noisy.imu_quats(q7, 0.0)), shape)
+                     for _ in range(50)], axis=0)
+    assert np.all(spread < 0.005) and np.all(spread > 0.0)
+
+
+class FakeLoop:
+    """Mappers + robot in one object: eq 5–7 with the true mapping, a lagging robot hand."""
+
+    def __init__(self, rho=(1.0, 1.0, 1.0), yaw_deg=0.0, force_at_closure=None):
+        self.M = np.diag(rho) @ quat_to_matrix(
+            quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.radians(yaw_deg)))
+        self.robot_hand = np.array([0.55, 0.25, 0.25])
+        # palm facing −y (toward the bottle), fingers forward (+x), dorsal +y
+        self.hand_rot = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+        self.imu_calib = None
+        self.glove_flat = self.glove_fist = None
+        self.engaged_at = None
+        self.force_at_closure = force_at_closure
+        self.shape = ArmShape()
+        self.target = self.robot_hand.copy()
+        self.events = []
+
+    def obs(self, t_s, felt):
+        return Observation(t_s=t_s, robot_mode="running", hand_pos_m=self.robot_hand.copy(),
+                           hand_rot=self.hand_rot, objects={"bottle": np.r_[BOTTLE, 1, 0, 0, 0]},
+                           felt_force_n=felt)
+
+    def step(self, out):
+        for ev in out.events:
+            self.events.append(ev)
+            if ev.action == "calibrate" and ev.args["what"] == "imu":
+                self.imu_calib = ImuCalibration.from_calibration_pose(out.imu_quats)
+            elif ev.action == "calibrate" and ev.args.get("pose") == "flat":
+                self.glove_flat = out.glove_fibres
+            elif ev.action == "calibrate" and ev.args.get("pose") == "fist":
+                self.glove_fist = out.glove_fibres
+            elif ev.action == "clutch":
+                self.engaged_at = hand_position_m(self.imu_calib.link_quats(out.imu_quats),
+                                                  self.shape)
+                self.start = self.robot_hand.copy()
+        if self.engaged_at is not None:
+            p_h = hand_position_m(self.imu_calib.link_quats(out.imu_quats), self.shape)
+            self.target = self.start + self.M @ (p_h - self.engaged_at)
+        self.robot_hand += (self.target - self.robot_hand) * min(1.0, DT / 0.05)
+
+
+def run(op, loop, duration_s, felt_fn=None):
+    felt = np.zeros(5)
+    phases = []
+    for k in range(int(duration_s / DT)):
+        out = op.tick(loop.obs(k * DT, felt))
+        loop.step(out)
+        if felt_fn is not None:
+            felt = felt_fn(op)
+        if not phases or phases[-1] != out.phase:
+            phases.append(out.phase)
+        if op.finished:
+            break
+    return phases
+
+
+@pytest.mark.parametrize("rho, yaw_deg", [((1.0, 1.0, 1.0), 0.0), ((1.4, 1.2, 0.8), 8.0)])
+def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(rho, yaw_deg):
+    params = OperatorParams(beliefs=OperatorBeliefs(rho=(1.0, 1.0, 1.0)), force_feedback=False)
+    op = SimOperator(build_task("grasp_bottle", params, default_hand(), hold_s=1.0), params)
+    loop = FakeLoop(rho=rho, yaw_deg=yaw_deg)
+    phases = run(op, loop, 60.0)
+    assert op.phase == "done", phases
+    assert [e.action for e in loop.events] == ["calibrate"] * 3 + ["clutch"]
+    # the robot hand ended up above the grasp point by the lift height
+    grasp_z = BOTTLE[2]
+    assert loop.robot_hand[2] - grasp_z == pytest.approx(0.12, abs=0.02)
+    # next to the bottle on the dorsal side (+y) at about its radius + the standoff
+    assert loop.robot_hand[1] - BOTTLE[1] == pytest.approx(0.035 + 0.012, abs=0.015)
+
+
+def test_glove_calibration_poses_give_a_usable_calibration():
+    params = OperatorParams(force_feedback=False)
+    hand = default_hand()
+    op = SimOperator(build_task("grasp_bottle", params, hand), params)
+    loop = FakeLoop()
+    run(op, loop, 5.0)
+    cal = calibrate_two_pose(loop.glove_flat, loop.glove_fist)
+    fist = hand.pose("fist")
+    est = cal.q20(op.wearables.glove_fibres(fist))
+    # fibre nonlinearity is the calibration error: small, not zero
+    err = np.abs(est - hand.clamp(fist))
+    assert err.max() < 0.15 and err.max() > 1e-4
+
+
+def test_force_feedback_stops_the_closure_at_the_threshold():
+    params = OperatorParams(force_feedback=True, force_threshold_n=1.0, grasp_squeeze=0.1)
+    op = SimOperator(build_task("grasp_bottle", params, default_hand(), hold_s=0.5), params)
+    loop = FakeLoop()
+
+    def felt(op_):
+        step = op_.steps[op_.index]
+        closure = getattr(step, "closure", 0.0) if step.name == "grasp" else 0.0
+        return np.full(5, max(0.0, (closure - 0.4) * 10.0))  # contact at 40 % closure
+
+    run(op, loop, 60.0, felt)
+    assert op.phase == "done"
+    assert op.result["contact_closure"] == pytest.approx(0.5, abs=0.05)
+    grasp = next(s for s in op.steps if s.name == "grasp")
+    assert grasp.closure < 0.65  # stopped well short of the full (over-tight) grasp pose
+
+
+def test_operator_reports_the_step_that_timed_out():
+    params = OperatorParams(force_feedback=False)
+    op = SimOperator(build_task("grasp_bottle", params, default_hand()), params)
+    t = 0.0
+    for _ in range(int(40 / DT)):  # the robot never reports "running"
+        op.tick(Observation(t_s=t, robot_mode="hold"))
+        t += DT
+    assert op.phase == "failed:wait_robot"
+
+
+def test_every_named_task_builds():
+    params = OperatorParams()
+    for name in TASK_NAMES:
+        assert len(build_task(name, params, default_hand())) > 6
+    with pytest.raises(KeyError, match="grasp_bottle"):
+        build_task("juggle", params, default_hand())
