@@ -1,0 +1,250 @@
+"""Robot hand kinematics for the mappers: point positions and the gradient of a point loss.
+
+One evaluation is one ``computeJointJacobians`` (which includes the forward kinematics) plus
+one ``updateFramePlacements``; the gradient of any loss on the point positions is then a few
+vectorised numpy operations over the world-frame joint Jacobian ``data.J`` (principle of
+virtual work), instead of one ``getFrameJacobian`` call per point.
+
+The optimisation variable ``u`` holds the free (actuated) joints; coupled joints follow them
+affinely, ``q = B u + c`` (DIP from PIP on the CASIA hand, URDF mimic joints elsewhere).
+Locked joints (the wrist, owned by the arm mapper) are removed from the model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from common.mapping.hand.errors import MappingConfigError
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """``q[joint] = ratio * q[master] + offset_rad`` (a DIP coupled to its PIP, a URDF mimic)."""
+
+    joint: str
+    master: str
+    ratio: float
+    offset_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class PointSpec:
+    """A point on the robot: a Pinocchio frame plus an offset in that frame [m]."""
+
+    name: str
+    frame: str
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _single_dof_joint_names(model: pin.Model) -> list[str]:
+    names = []
+    for jid in range(1, model.njoints):
+        if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+            raise MappingConfigError(
+                f"joint {model.names[jid]!r} has nq={model.joints[jid].nq}: the hand mappers "
+                "support 1-DoF joints only; lock it in [robot].locked_joints"
+            )
+        names.append(model.names[jid])
+    return names
+
+
+class HandKinematics:
+    """Point positions and point-loss gradients of a robot hand over its free joints."""
+
+    def __init__(
+        self,
+        full_model: pin.Model,
+        points: Sequence[PointSpec],
+        *,
+        locked_joints_rad: Mapping[str, float] | None = None,
+        couplings: Sequence[Coupling] = (),
+    ) -> None:
+        """Build the reduced model and the coupling map.
+
+        Args:
+            full_model: the hand as Pinocchio loaded it (1-DoF joints only).
+            points: robot points the mapping uses (fingertips, S3 joints, the wrist).
+            locked_joints_rad: joints removed from the optimisation, at these values [rad].
+            couplings: joints that follow another joint affinely.
+
+        Raises:
+            MappingConfigError: an unknown joint or frame (the message lists the valid ones).
+        """
+        locked = dict(locked_joints_rad or {})
+        all_joints = _single_dof_joint_names(full_model)
+        for name in locked:
+            if name not in all_joints:
+                raise MappingConfigError(
+                    f"robot.locked_joints: unknown joint {name!r}; valid joints: {all_joints}"
+                )
+        q_ref = pin.neutral(full_model)
+        lock_ids = []
+        for name, value in locked.items():
+            jid = full_model.getJointId(name)
+            q_ref[full_model.joints[jid].idx_q] = value
+            lock_ids.append(jid)
+        self.model = (
+            pin.buildReducedModel(full_model, lock_ids, q_ref) if lock_ids else full_model.copy()
+        )
+        self.joint_names: list[str] = _single_dof_joint_names(self.model)
+        self.nq = self.model.nq
+        name_to_q = {n: self.model.joints[self.model.getJointId(n)].idx_q for n in self.joint_names}
+
+        # q = B u + c over the free joints.
+        dependent = {}
+        for cp in couplings:
+            for field, name in (("joint", cp.joint), ("master", cp.master)):
+                if name not in name_to_q:
+                    raise MappingConfigError(
+                        f"robot.coupling.{field}: unknown or locked joint {name!r}; "
+                        f"valid joints: {self.joint_names}"
+                    )
+            dependent[cp.joint] = cp
+        for cp in dependent.values():
+            if cp.master in dependent:
+                raise MappingConfigError(
+                    f"robot.coupling: master {cp.master!r} of {cp.joint!r} is itself coupled; "
+                    "chain couplings to the free joint directly"
+                )
+        self.free_joint_names = [n for n in self.joint_names if n not in dependent]
+        self.nu = len(self.free_joint_names)
+        u_index = {n: i for i, n in enumerate(self.free_joint_names)}
+        self.B = np.zeros((self.nq, self.nu))
+        self.c_rad = np.zeros(self.nq)
+        for name in self.joint_names:
+            iq = name_to_q[name]
+            if name in dependent:
+                cp = dependent[name]
+                self.B[iq, u_index[cp.master]] = cp.ratio
+                self.c_rad[iq] = cp.offset_rad
+            else:
+                self.B[iq, u_index[name]] = 1.0
+        # Column order of q follows idx_q; keep the names in that order too.
+        order = np.argsort([name_to_q[n] for n in self.joint_names])
+        self.joint_names = [self.joint_names[i] for i in order]
+
+        self.q_lower_rad = self.model.lowerPositionLimit.copy()
+        self.q_upper_rad = self.model.upperPositionLimit.copy()
+        free_q = [name_to_q[n] for n in self.free_joint_names]
+        self._free_q = np.asarray(free_q, dtype=int)
+        self.u_lower_rad = self.q_lower_rad[free_q].copy()
+        self.u_upper_rad = self.q_upper_rad[free_q].copy()
+        # Dependent joints must stay in their own limits: shrink the master's bounds.
+        for cp in dependent.values():
+            iq = name_to_q[cp.joint]
+            iu = u_index[cp.master]
+            lo = (self.q_lower_rad[iq] - cp.offset_rad) / cp.ratio
+            hi = (self.q_upper_rad[iq] - cp.offset_rad) / cp.ratio
+            lo, hi = min(lo, hi), max(lo, hi)
+            self.u_lower_rad[iu] = max(self.u_lower_rad[iu], lo)
+            self.u_upper_rad[iu] = min(self.u_upper_rad[iu], hi)
+        if np.any(self.u_lower_rad > self.u_upper_rad):
+            raise MappingConfigError(
+                "robot.coupling: a coupling ratio/offset leaves no feasible range for "
+                f"{[n for n, lo, hi in zip(self.free_joint_names, self.u_lower_rad, self.u_upper_rad, strict=True) if lo > hi]}"  # noqa: E501
+            )
+
+        # Points: frame ids, offsets, and which velocity columns move each point.
+        frame_names = [f.name for f in self.model.frames]
+        self.point_names = [p.name for p in points]
+        self._frame_ids = []
+        self.support_mask = np.zeros((len(points), self.model.nv))
+        for k, p in enumerate(points):
+            if not self.model.existFrame(p.frame):
+                raise MappingConfigError(
+                    f"frame {p.frame!r} (point {p.name!r}) is not in the robot model; "
+                    f"valid frames: {sorted(set(frame_names) - {'universe'})}"
+                )
+            fid = self.model.getFrameId(p.frame)
+            if any(p.offset_m):
+                # An offset point becomes its own frame, so FK places it in C++.
+                base = self.model.frames[fid]
+                placement = base.placement * pin.SE3(np.eye(3), np.asarray(p.offset_m, float))
+                fid = self.model.addFrame(
+                    pin.Frame(f"_point_{p.name}", base.parentJoint, fid, placement,
+                              pin.FrameType.OP_FRAME)
+                )
+            self._frame_ids.append(fid)
+            parent = self.model.frames[fid].parentJoint
+            for jid in self.model.supports[parent]:
+                if jid > 0:
+                    self.support_mask[k, self.model.joints[jid].idx_v] = 1.0
+        self.data = self.model.createData()
+        self.n_points = len(points)
+        # Preallocated buffers reused by every evaluation.
+        self.q_rad = self.c_rad.copy()
+        self.pos_m = np.zeros((self.n_points, 3))
+        # Gradient machinery: per point [f, vec(p f^T)] (K, 12); C maps the 12 columns of
+        # M^T [f, p f^T] to [sum f, sum p x f] (6) so the cross product is one matmul.
+        self._pf = np.zeros((self.n_points, 12))
+        self._pf_outer = self._pf[:, 3:].reshape(self.n_points, 3, 3)
+        self._support_T = np.ascontiguousarray(self.support_mask.T)
+        C = np.zeros((6, 12))
+        C[0, 0] = C[1, 1] = C[2, 2] = 1.0
+        # (p x f)_a = eps_abc p_b f_c, and vec(p f^T) index = 3 + 3 b + c.
+        for a, b, c, sign in ((0, 1, 2, 1), (0, 2, 1, -1), (1, 2, 0, 1), (1, 0, 2, -1),
+                              (2, 0, 1, 1), (2, 1, 0, -1)):
+            C[3 + a, 3 + 3 * b + c] = sign
+        self._C = C
+        self._G = np.zeros((6, self.model.nv))
+
+    # ------------------------------------------------------------------ q <-> u
+    def expand(self, u_rad: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Full joint vector q = B u + c [rad] (reduced model order)."""
+        out = self.q_rad if out is None else out
+        np.dot(self.B, u_rad, out=out)
+        out += self.c_rad
+        return out
+
+    def free_from_q(self, q_rad: np.ndarray) -> np.ndarray:
+        """The free joints of a full joint vector [rad]."""
+        return np.asarray(q_rad)[self._free_q]
+
+    def clamp_free(self, u_rad: np.ndarray) -> np.ndarray:
+        """Free joints clipped to their (coupling-aware) limits [rad]."""
+        return np.clip(u_rad, self.u_lower_rad, self.u_upper_rad)
+
+    # ------------------------------------------------------------------ evaluation
+    def update(self, u_rad: np.ndarray, with_jacobian: bool = True) -> np.ndarray:
+        """Run FK (and the joint Jacobians) at u; returns the point positions [m], (K, 3).
+
+        The returned array is an internal buffer, overwritten by the next call.
+        """
+        q = self.expand(u_rad)
+        if with_jacobian:
+            pin.computeJointJacobians(self.model, self.data, q)
+        else:
+            pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        oMf = self.data.oMf
+        pos = self.pos_m
+        for k, fid in enumerate(self._frame_ids):
+            pos[k] = oMf[fid].translation
+        return pos
+
+    def point_grad_to_q(self, force: np.ndarray) -> np.ndarray:
+        """Gradient over q of a loss whose gradient over the point positions is ``force`` (K, 3).
+
+        Uses the world-frame joint Jacobian of the last ``update``: a point p moved by joint j
+        has velocity v_j + w_j x p, so dL/dq_j = sum_k M_kj (f_k . v_j + (p_k x f_k) . w_j).
+        """
+        pf = self._pf
+        pf[:, :3] = force
+        np.multiply(self.pos_m[:, :, None], force[:, None, :], out=self._pf_outer)
+        np.dot(self._C, pf.T @ self.support_mask, out=self._G)
+        # data.J is (6, nv): rows 0-2 linear, 3-5 angular, world frame.
+        return np.einsum("ij,ij->j", self._G, self.data.J)
+
+    def point_grad_to_free(self, force: np.ndarray) -> np.ndarray:
+        """Gradient over the free joints u of a point loss, through q = B u + c."""
+        return self.point_grad_to_q(force) @ self.B
+
+    def positions(self, q_rad: np.ndarray) -> np.ndarray:
+        """Point positions [m] (a copy) for a full joint vector (reduced model order)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q_rad, dtype=float))
+        pin.updateFramePlacements(self.model, self.data)
+        return np.array([self.data.oMf[fid].translation for fid in self._frame_ids])

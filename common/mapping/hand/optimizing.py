@@ -1,0 +1,169 @@
+"""The optimising modes: hybrid (eq 1-4) and direct_cartesian, solved with NLopt LD_SLSQP.
+
+Both minimise weighted squared errors of robot vectors against targets built from the human
+keypoints, over the free robot joints u (q = B u + c, joint limits as bounds), plus the
+eq 1 smoothness term; hybrid adds the joint-similarity term. One objective evaluation is
+one FK + joint Jacobians (``HandKinematics.update``) and a handful of numpy operations on
+preallocated arrays; the gradient is analytic.
+"""
+
+from __future__ import annotations
+
+import time
+
+import nlopt
+import numpy as np
+
+from common.mapping.hand.config import HandMappingConfig
+from common.mapping.hand.kinematics import HandKinematics
+from common.mapping.hand.mapper import HandMapper, MapResult, register_mode
+from common.mapping.hand.robot import JointMap, build_joint_map, build_kinematics
+from common.mapping.hand.vectors import (
+    S1,
+    S2,
+    S3,
+    VectorGroup,
+    VectorTargets,
+    W,
+    build_vector_group,
+)
+
+# NLopt return codes that still leave a usable point (ours: the best one evaluated).
+_BUDGET_CODES = (nlopt.MAXTIME_REACHED, nlopt.MAXEVAL_REACHED)
+
+
+class OptimizingMapper(HandMapper):
+    """Shared solver of the vector-based modes."""
+
+    sets: tuple[int, ...] = (S1, S2, S3, W)
+    use_joint_term: bool = True
+
+    @classmethod
+    def from_config(cls, cfg: HandMappingConfig) -> OptimizingMapper:
+        group = build_vector_group(cfg, cls.sets)
+        kin = build_kinematics(cfg, group.points)
+        return cls(cfg, kin, build_joint_map(cfg, kin), group)
+
+    def __init__(self, cfg: HandMappingConfig, kin: HandKinematics, joint_map: JointMap,
+                 group: VectorGroup) -> None:
+        super().__init__(cfg, kin, joint_map)
+        self.group = group
+        self.targets = VectorTargets(group, cfg)
+        self._incidence = group.incidence
+        self._incidence_T2 = np.ascontiguousarray(2.0 * group.incidence.T)
+        w = cfg.weights
+        self._w3 = w.w3
+        self._BtB = kin.B.T @ kin.B
+        self._delta = w.joint_norm_smoothing_rad
+        # Joint term (eq 1, 4): each S1 vector (thumb -> finger f) brings f's joints.
+        s1_fingers = [f for f, k in zip(group.finger, group.kind, strict=True) if k == S1]
+        term_entries, term_group = [], []
+        if self.use_joint_term:
+            for e in np.flatnonzero(joint_map.in_term):
+                if joint_map.finger[e] in s1_fingers:
+                    term_entries.append(e)
+                    term_group.append(s1_fingers.index(joint_map.finger[e]))
+        self._term_entries = np.asarray(term_entries, dtype=int)
+        self._term_q = joint_map.q_index[self._term_entries]
+        self._term_group = np.asarray(term_group, dtype=int)
+        self._n_groups = len(s1_fingers)
+        self._term_target = np.zeros(len(term_entries))
+        self._has_term = len(term_entries) > 0
+        # Preallocated per-frame state.
+        self._u_prev = kin.free_from_q(self._q_last).copy()
+        self._gq = np.zeros(kin.nq)
+        self._best_u = self._u_prev.copy()
+        self._best_cost = np.inf
+        s = cfg.solver
+        opt = nlopt.opt(nlopt.LD_SLSQP, kin.nu)
+        opt.set_lower_bounds(kin.u_lower_rad)
+        opt.set_upper_bounds(kin.u_upper_rad)
+        opt.set_min_objective(self._objective)
+        opt.set_ftol_abs(s.ftol_abs)
+        opt.set_xtol_abs(s.xtol_abs_rad)
+        opt.set_maxeval(s.max_evals)
+        opt.set_maxtime(s.max_time_s)
+        self._opt = opt
+        self.last_cost = np.nan
+
+    def reset(self) -> None:
+        super().reset()
+        self.targets.reset()
+        self._u_prev = self.kin.free_from_q(self._q_last).copy()
+
+    # ------------------------------------------------------------------ objective
+    def _objective(self, u: np.ndarray, grad: np.ndarray) -> float:
+        kin = self.kin
+        need_grad = grad.size > 0
+        P = kin.update(u, with_jacobian=need_grad)
+        R = self._incidence @ P
+        R -= self.targets.target_m
+        wR = R * self.targets.w1[:, None]
+        cost = float(np.vdot(wR, R))
+        du = u - self._u_prev
+        BtB_du = self._BtB @ du
+        cost += self._w3 * float(du @ BtB_du)
+        if self._has_term:
+            e = kin.q_rad[self._term_q] - self._term_target
+            sq = np.bincount(self._term_group, e * e, minlength=self._n_groups)
+            nrm = np.sqrt(sq + self._delta * self._delta)
+            w2 = self.targets.w2_s1
+            cost += float(w2 @ (nrm - self._delta))
+        if need_grad:
+            gq = kin.point_grad_to_q(self._incidence_T2 @ wR)
+            if self._has_term:
+                gq[self._term_q] += (w2 / nrm)[self._term_group] * e
+            g = gq @ kin.B
+            g += (2.0 * self._w3) * BtB_du
+            grad[:] = g
+        if cost < self._best_cost:
+            self._best_cost = cost
+            self._best_u[:] = u
+        return cost
+
+    # ------------------------------------------------------------------ solve
+    def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
+        t0 = time.perf_counter()
+        self.targets.update(keypoints_m)
+        if self._has_term:
+            self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
+        u0 = self.kin.clamp_free(self._u_prev)
+        self._best_cost = np.inf
+        try:
+            self._opt.optimize(u0)
+            code = self._opt.last_optimize_result()
+            if code in _BUDGET_CODES:
+                self.counters.budget_hits += 1
+        except nlopt.RoundoffLimited:
+            code = nlopt.ROUNDOFF_LIMITED  # the best evaluated point is still good
+        except (RuntimeError, ValueError):
+            code = nlopt.FAILURE
+        n_evals = self._opt.get_numevals()
+        u = self._best_u
+        if code == nlopt.FAILURE or not np.isfinite(self._best_cost) or not np.all(
+            np.isfinite(u)
+        ):
+            self.counters.solver_failures += 1
+            return MapResult(self._q_last.copy(), False, time.perf_counter() - t0, n_evals)
+        self.last_cost = self._best_cost
+        self._u_prev = u.copy()
+        q = self.kin.expand(u).copy()
+        return MapResult(q, True, time.perf_counter() - t0, n_evals)
+
+
+@register_mode
+class HybridMapper(OptimizingMapper):
+    """Eq 1-4: vectors S1, S2, S3 and wrist -> tip, joint similarity, smoothness."""
+
+    mode = "hybrid"
+    sets = (S1, S2, S3, W)
+    use_joint_term = True
+
+
+@register_mode
+class DirectCartesianMapper(OptimizingMapper):
+    """Baseline: robot fingertips at the human fingertips scaled by alpha (wrist frame)."""
+
+    mode = "direct_cartesian"
+    sets = (W,)
+    use_joint_term = False
