@@ -8,7 +8,7 @@ are embedded here, so there is still one place that validates every file.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -22,8 +22,24 @@ class CaptureConfig(ServiceConfig):
     """The operator's devices: glove, IMUs (or the simulated operator / a replay)."""
 
     backend: str = "sim"
+    """``sim`` (the simulated operator), ``replay`` (a session file) or a registered device
+    (``services.capture.devices.DEVICES``)."""
     glove_rate_hz: float = Field(100.0, gt=0.0, le=2000.0)
+    """``operator/glove`` rate [Hz]."""
     imu_rate_hz: float = Field(100.0, gt=0.0, le=2000.0)
+    """``operator/imu`` rate [Hz]."""
+    device: dict[str, Any] = Field(default_factory=dict)
+    """The device's own settings, validated by its config class. For ``sim``: ``task``
+    (``grasp_bottle``, ``pinch_phone``, ``stack_blocks``, ``grasp_<object>``), ``lift_m``,
+    ``hold_s`` and ``operator`` (``common.sim.operator.OperatorParams``)."""
+    replay_file: str | None = None
+    """Session file for the ``replay`` backend (``teleop record --out FILE``)."""
+    replay_speed: float = Field(1.0, gt=0.0, le=100.0)
+    """Replay time scale (2: twice as fast)."""
+    replay_loop: bool = False
+    """Start the replay over at its end."""
+    control_timeout_s: float = Field(3.0, gt=0.0)
+    """How long the operator waits for a control call (calibrate, clutch) to answer [s]."""
 
 
 @register("hand_mapper")

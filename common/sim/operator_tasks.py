@@ -331,7 +331,7 @@ def _place_point(xy_m: tuple[float, float], z_m: float) -> TargetFn:
 
 
 def _robot_running(obs: Observation) -> bool:
-    return obs.robot_mode == "running" and obs.hand_pos_m is not None
+    return obs.robot_mode in ("armed", "running") and obs.hand_pos_m is not None
 
 
 def calibration_steps(params: OperatorParams, hand: HandModel) -> list[Step]:
