@@ -100,13 +100,14 @@ FINGER_LENGTHS_M = {
     "middle": (0.067, 0.042, 0.032),
     "ring": (0.063, 0.040, 0.031),
     "little": (0.050, 0.030, 0.027),
-    "thumb": (0.066, 0.047, 0.036),  # metacarpal, proximal, distal
+    "thumb": (0.074, 0.053, 0.040),  # metacarpal, proximal, distal
 }
 _FINGER_RADIUS_M = {"index": 0.0125, "middle": 0.0128, "ring": 0.0122, "little": 0.011,
                     "thumb": 0.0135}
 # Thumb CMC in the palm frame, rest direction of the metacarpal in the palm plane, and the
-# axis of the opposition rotation (palm frame).
-_THUMB_CMC_M = (0.030, 0.038, -0.014)
+# axis of the opposition rotation (palm frame). Chosen by a small search over CMC position
+# and thumb length for pad-to-pad pinches with every finger (see `opposition`).
+_THUMB_CMC_M = (0.055, 0.030, -0.010)
 _THUMB_REST_ANGLE_RAD = math.radians(50.0)
 _THUMB_ROT_AXIS_PALM = (-1.0, 0.0, 0.0)
 
@@ -292,7 +293,8 @@ def build_hand(gravcomp: float = 1.0) -> Body:
     return Body(
         HAND_ROOT_BODY, mass_kg=0.2, com=(0.02, 0.0, 0.0),
         inertia_diag=cylinder_inertia(0.2, 0.04, 0.03, 0),
-        geoms=[capsule_x("hand_mount_geom", 0.0, 0.026, 0.036, rgba=_JOINT_RGBA),
+        geoms=[Geom("hand_mount_geom", "cylinder", (0.036, 0.015), pos=(0.015, 0.0, 0.0),
+                    quat=(math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0), rgba=_JOINT_RGBA),
                Geom("hand_flange_plate", "cylinder", (0.05, 0.004),
                     pos=(0.004, 0.0, 0.0), quat=(math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0),
                     rgba=(0.2, 0.2, 0.22, 1.0))],
@@ -306,7 +308,10 @@ def contact_excludes() -> list[tuple[str, str]]:
     MuJoCo already skips parent/child pairs; these are grandparent pairs across the
     zero-length abduction/rotation links and the sibling metacarpals.
     """
-    pairs = [(HAND_ROOT_BODY, "palm"), ("palm", "thumb_metacarpal"),
+    # hand_mount/wrist_link are parent and child, but MuJoCo does not filter that pair when
+    # the mount is welded to the world (hand-only model), so it is listed too.
+    pairs = [(HAND_ROOT_BODY, "wrist_link"), (HAND_ROOT_BODY, "palm"),
+             ("palm", "thumb_metacarpal"),
              ("thumb_metacarpal", "thumb_proximal"), ("palm", "little_metacarpal")]
     for f in FINGERS:
         pairs.append(("palm", f"{f}_proximal"))

@@ -82,8 +82,11 @@ def solve_site_meeting(site_a: str, site_b: str, free_joints: tuple[str, ...],
     return PinchResult(C @ qa, dist)
 
 
-def pinch_configuration(finger: str, face_weight: float = 0.02, model=None) -> PinchResult:
-    """Thumb-tip to `finger`-tip pinch (finger in index/middle/ring/little), wrist fixed at 0."""
+def pinch_configuration(finger: str, face_weight: float = 0.003, model=None) -> PinchResult:
+    """Thumb-tip to `finger`-tip pinch (finger in index/middle/ring/little), wrist fixed at 0.
+
+    With the default `face_weight` the pads also face each other (pad-to-pad pinch, typically
+    < 2 mm apart and < 10 deg between the pad normals)."""
     if finger not in casia_hand.FINGERS:
         raise ValueError(f"finger must be one of {casia_hand.FINGERS}, got {finger!r}")
     free = ("thumb_cmc_rot", "thumb_cmc_flex", "thumb_mcp_abd", "thumb_mcp_flex", "thumb_ip",
@@ -98,3 +101,19 @@ def pinch_configuration(finger: str, face_weight: float = 0.02, model=None) -> P
         q0[names.index(j)] = v
     return solve_site_meeting("thumb_tip", f"{finger}_tip", free, q0, face_weight=face_weight,
                               model=model)
+
+
+def thumb_to_curled_finger(finger: str, mcp_rad: float = 0.7, pip_rad: float = 0.9,
+                           model=None) -> PinchResult:
+    """Tip pinch onto a finger held curled at (mcp, pip): only the thumb (and, for ring and
+    little, the palm arch) moves. The natural-looking precision pinch."""
+    names = casia_hand.HAND_JOINT_NAMES
+    q0 = np.zeros(len(names))
+    q0[names.index(f"{finger}_mcp_flex")] = mcp_rad
+    q0[names.index(f"{finger}_pip")] = pip_rad
+    q0[names.index("thumb_cmc_rot")] = 1.0
+    q0[names.index("thumb_cmc_flex")] = 0.3
+    free = ("thumb_cmc_rot", "thumb_cmc_flex", "thumb_mcp_abd", "thumb_mcp_flex", "thumb_ip")
+    if finger in ("ring", "little"):
+        free += ("palm_ring", "palm_little")
+    return solve_site_meeting("thumb_tip", f"{finger}_tip", free, q0, model=model)

@@ -96,8 +96,10 @@ def _mjcf_document(model_name: str, root: Body, excludes: list[tuple[str, str]],
     """
     doc = ET.Element("mujoco", model=model_name)
     ET.SubElement(doc, "compiler", angle="radian", autolimits="true")
-    # Elliptic cones with a high impratio keep pinch grasps from creeping.
-    ET.SubElement(doc, "option", timestep="0.002", integrator="implicitfast", cone="elliptic",
+    # Elliptic cones with a high impratio keep pinch grasps from creeping. The `discrete`
+    # integrator (MuJoCo >= 3.13) makes servo gains, constraints and flex elasticity implicit:
+    # stiff arm servos and the deformable objects of the scene both stay stable at 2 ms.
+    ET.SubElement(doc, "option", timestep="0.002", integrator="discrete", cone="elliptic",
                   impratio="10")
     world = ET.SubElement(doc, "worldbody")
     world.append(body_to_mjcf(root))
@@ -145,7 +147,10 @@ def robot_mjcf_text() -> str:
 
 
 def hand_mjcf_text() -> str:
-    return _mjcf_document("casia_hand", casia_hand.build_hand(), casia_hand.contact_excludes(),
+    # Pinocchio drops the sites of the root body, so the mount body (which carries the
+    # `hand_base` site) hangs under an empty fixture body.
+    fixture = Body("hand_fixture", mass_kg=0.001, children=[casia_hand.build_hand()])
+    return _mjcf_document("casia_hand", fixture, casia_hand.contact_excludes(),
                           _hand_actuators())
 
 

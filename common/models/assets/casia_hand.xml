@@ -1,141 +1,144 @@
 <mujoco model="casia_hand">
   <compiler angle="radian" autolimits="true" />
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" />
+  <option timestep="0.002" integrator="discrete" cone="elliptic" impratio="10" />
   <worldbody>
-    <body name="hand_mount" gravcomp="1">
-      <inertial pos="0.02 0 0" mass="0.2" diaginertia="0.00016 9.5e-05 9.5e-05" />
-      <geom name="hand_mount_geom" type="capsule" size="0.036 0.013" pos="0.013 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
-      <geom name="hand_flange_plate" type="cylinder" size="0.05 0.004" pos="0.004 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.2 0.2 0.22 1" contype="1" conaffinity="3" />
-      <site name="hand_base" size="0.004" group="4" rgba="1 0.1 0.1 0.8" />
-      <body name="wrist_link" pos="0.045 0 0" gravcomp="1">
-        <inertial pos="0 0 0" mass="0.12" diaginertia="6.352e-05 2.904e-05 6.352e-05" />
-        <joint name="wrist_pitch" type="hinge" axis="0 1 0" range="-1.05 1.05" armature="0.02" damping="0.5" />
-        <geom name="wrist_knuckle" type="cylinder" size="0.022 0.034" quat="0.707106781187 -0.707106781187 0 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
-        <body name="palm" gravcomp="1">
-          <inertial pos="0.075 0.02 0" mass="0.45" diaginertia="0.00030615 0.00060615 0.00078" />
-          <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.52 0.35" armature="0.02" damping="0.5" />
-          <geom name="palm_geom" type="box" size="0.062 0.03275 0.021" pos="0.074 0.03125 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-          <geom name="palm_heel" type="capsule" size="0.02 0.045" pos="0.022 0 -0.002" quat="0.707106781187 0.707106781187 0 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-          <site name="palm_center" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.085 0 -0.021" />
-          <body name="index_base" pos="0.142 0.048 0" quat="0.999550033749 0 0 0.0299955002025" gravcomp="1">
-            <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-            <joint name="index_mcp_abd" type="hinge" axis="0 0 1" range="-0.2 0.35" armature="0.002" damping="0.05" />
-            <geom name="index_knuckle" type="cylinder" size="0.0075 0.013125" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
-            <body name="index_proximal" gravcomp="1">
-              <inertial pos="0.03 0 0" mass="0.05" diaginertia="3.90625e-06 1.6953125e-05 1.6953125e-05" />
-              <joint name="index_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
-              <geom name="index_proximal_geom" type="capsule" size="0.0125 0.03" pos="0.03 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-              <body name="index_middle" pos="0.06 0 0" gravcomp="1">
-                <inertial pos="0.018 0 0" mass="0.03" diaginertia="2.2509375e-06 4.36546875e-06 4.36546875e-06" />
-                <joint name="index_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
-                <geom name="index_middle_geom" type="capsule" size="0.01225 0.018" pos="0.018 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                <body name="index_distal" pos="0.036 0 0" gravcomp="1">
-                  <inertial pos="0.015 0 0" mass="0.022" diaginertia="1.584e-06 2.442e-06 2.442e-06" />
-                  <joint name="index_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
-                  <geom name="index_distal_geom" type="capsule" size="0.012 0.009" pos="0.009 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                  <geom name="index_tip_pad" type="box" size="0.009 0.009 0.0035" pos="0.0174 0 -0.0095" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                  <site name="index_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0174 0 -0.013" />
-                </body>
-              </body>
-            </body>
-          </body>
-          <body name="middle_base" pos="0.147 0.016 0" gravcomp="1">
-            <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-            <joint name="middle_mcp_abd" type="hinge" axis="0 0 1" range="-0.3 0.3" armature="0.002" damping="0.05" />
-            <geom name="middle_knuckle" type="cylinder" size="0.00768 0.01344" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
-            <body name="middle_proximal" gravcomp="1">
-              <inertial pos="0.0335 0 0" mass="0.05" diaginertia="4.096e-06 2.07521666667e-05 2.07521666667e-05" />
-              <joint name="middle_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
-              <geom name="middle_proximal_geom" type="capsule" size="0.0128 0.0335" pos="0.0335 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-              <body name="middle_middle" pos="0.067 0 0" gravcomp="1">
-                <inertial pos="0.021 0 0" mass="0.03" diaginertia="2.36027904e-06 5.59013952e-06 5.59013952e-06" />
-                <joint name="middle_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
-                <geom name="middle_middle_geom" type="capsule" size="0.012544 0.021" pos="0.021 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                <body name="middle_distal" pos="0.042 0 0" gravcomp="1">
-                  <inertial pos="0.016 0 0" mass="0.022" diaginertia="1.660944384e-06 2.70780552533e-06 2.70780552533e-06" />
-                  <joint name="middle_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
-                  <geom name="middle_distal_geom" type="capsule" size="0.012288 0.009856" pos="0.009856 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                  <geom name="middle_tip_pad" type="box" size="0.0096 0.009216 0.0035" pos="0.01856 0 -0.009788" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                  <site name="middle_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01856 0 -0.013288" />
-                </body>
-              </body>
-            </body>
-          </body>
-          <body name="ring_metacarpal" pos="0.02 -0.002 0" gravcomp="1">
-            <inertial pos="0.055 -0.015 0" mass="0.06" diaginertia="1.332e-05 6.932e-05 6.5e-05" />
-            <joint name="palm_ring" type="hinge" axis="1 0 0" range="0 0.3" armature="0.004" damping="0.05" />
-            <geom name="ring_metacarpal_geom" type="box" size="0.057 0.0145 0.021" pos="0.054 -0.0155 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-            <body name="ring_base" pos="0.121 -0.014 0" quat="0.999687516276 -0 -0 -0.0249973959147" gravcomp="1">
+    <body name="hand_fixture">
+      <inertial pos="0 0 0" mass="0.001" diaginertia="1e-06 1e-06 1e-06" />
+      <body name="hand_mount" gravcomp="1">
+        <inertial pos="0.02 0 0" mass="0.2" diaginertia="0.00016 9.5e-05 9.5e-05" />
+        <geom name="hand_mount_geom" type="cylinder" size="0.036 0.015" pos="0.015 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
+        <geom name="hand_flange_plate" type="cylinder" size="0.05 0.004" pos="0.004 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.2 0.2 0.22 1" contype="1" conaffinity="3" />
+        <site name="hand_base" size="0.004" group="4" rgba="1 0.1 0.1 0.8" />
+        <body name="wrist_link" pos="0.045 0 0" gravcomp="1">
+          <inertial pos="0 0 0" mass="0.12" diaginertia="6.352e-05 2.904e-05 6.352e-05" />
+          <joint name="wrist_pitch" type="hinge" axis="0 1 0" range="-1.05 1.05" armature="0.02" damping="0.5" />
+          <geom name="wrist_knuckle" type="cylinder" size="0.022 0.034" quat="0.707106781187 -0.707106781187 0 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
+          <body name="palm" gravcomp="1">
+            <inertial pos="0.075 0.02 0" mass="0.45" diaginertia="0.00030615 0.00060615 0.00078" />
+            <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.52 0.35" armature="0.02" damping="0.5" />
+            <geom name="palm_geom" type="box" size="0.062 0.03275 0.021" pos="0.074 0.03125 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+            <geom name="palm_heel" type="capsule" size="0.02 0.045" pos="0.022 0 -0.002" quat="0.707106781187 0.707106781187 0 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+            <site name="palm_center" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.085 0 -0.021" />
+            <body name="index_base" pos="0.142 0.048 0" quat="0.999550033749 0 0 0.0299955002025" gravcomp="1">
               <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-              <joint name="ring_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
-              <geom name="ring_knuckle" type="cylinder" size="0.00732 0.01281" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
-              <body name="ring_proximal" gravcomp="1">
-                <inertial pos="0.0315 0 0" mass="0.05" diaginertia="3.721e-06 1.8398e-05 1.8398e-05" />
-                <joint name="ring_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
-                <geom name="ring_proximal_geom" type="capsule" size="0.0122 0.0315" pos="0.0315 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                <body name="ring_middle" pos="0.063 0 0" gravcomp="1">
-                  <inertial pos="0.02 0 0" mass="0.03" diaginertia="2.14418904e-06 5.07209452e-06 5.07209452e-06" />
-                  <joint name="ring_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
-                  <geom name="ring_middle_geom" type="capsule" size="0.011956 0.02" pos="0.02 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                  <body name="ring_distal" pos="0.04 0 0" gravcomp="1">
-                    <inertial pos="0.0155 0 0" mass="0.022" diaginertia="1.508880384e-06 2.51627352533e-06 2.51627352533e-06" />
-                    <joint name="ring_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
-                    <geom name="ring_distal_geom" type="capsule" size="0.011712 0.009644" pos="0.009644 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                    <geom name="ring_tip_pad" type="box" size="0.0093 0.008784 0.0035" pos="0.01798 0 -0.009212" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                    <site name="ring_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01798 0 -0.012712" />
+              <joint name="index_mcp_abd" type="hinge" axis="0 0 1" range="-0.2 0.35" armature="0.002" damping="0.05" />
+              <geom name="index_knuckle" type="cylinder" size="0.0075 0.013125" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
+              <body name="index_proximal" gravcomp="1">
+                <inertial pos="0.03 0 0" mass="0.05" diaginertia="3.90625e-06 1.6953125e-05 1.6953125e-05" />
+                <joint name="index_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
+                <geom name="index_proximal_geom" type="capsule" size="0.0125 0.03" pos="0.03 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                <body name="index_middle" pos="0.06 0 0" gravcomp="1">
+                  <inertial pos="0.018 0 0" mass="0.03" diaginertia="2.2509375e-06 4.36546875e-06 4.36546875e-06" />
+                  <joint name="index_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
+                  <geom name="index_middle_geom" type="capsule" size="0.01225 0.018" pos="0.018 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                  <body name="index_distal" pos="0.036 0 0" gravcomp="1">
+                    <inertial pos="0.015 0 0" mass="0.022" diaginertia="1.584e-06 2.442e-06 2.442e-06" />
+                    <joint name="index_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
+                    <geom name="index_distal_geom" type="capsule" size="0.012 0.009" pos="0.009 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                    <geom name="index_tip_pad" type="box" size="0.009 0.009 0.0035" pos="0.0174 0 -0.0095" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                    <site name="index_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0174 0 -0.013" />
                   </body>
                 </body>
               </body>
             </body>
-            <body name="little_metacarpal" pos="0 -0.031 0" gravcomp="1">
-              <inertial pos="0.05 -0.014 0" mass="0.05" diaginertia="1.06166666667e-05 4.90166666667e-05 4.49333333333e-05" />
-              <joint name="palm_little" type="hinge" axis="1 0 0" range="0 0.45" armature="0.004" damping="0.05" />
-              <geom name="little_metacarpal_geom" type="box" size="0.049 0.01425 0.021" pos="0.049 -0.01525 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-              <body name="little_base" pos="0.108 -0.014 0" quat="0.998200539935 -0 -0 -0.0599640064794" gravcomp="1">
+            <body name="middle_base" pos="0.147 0.016 0" gravcomp="1">
+              <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
+              <joint name="middle_mcp_abd" type="hinge" axis="0 0 1" range="-0.3 0.3" armature="0.002" damping="0.05" />
+              <geom name="middle_knuckle" type="cylinder" size="0.00768 0.01344" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
+              <body name="middle_proximal" gravcomp="1">
+                <inertial pos="0.0335 0 0" mass="0.05" diaginertia="4.096e-06 2.07521666667e-05 2.07521666667e-05" />
+                <joint name="middle_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
+                <geom name="middle_proximal_geom" type="capsule" size="0.0128 0.0335" pos="0.0335 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                <body name="middle_middle" pos="0.067 0 0" gravcomp="1">
+                  <inertial pos="0.021 0 0" mass="0.03" diaginertia="2.36027904e-06 5.59013952e-06 5.59013952e-06" />
+                  <joint name="middle_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
+                  <geom name="middle_middle_geom" type="capsule" size="0.012544 0.021" pos="0.021 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                  <body name="middle_distal" pos="0.042 0 0" gravcomp="1">
+                    <inertial pos="0.016 0 0" mass="0.022" diaginertia="1.660944384e-06 2.70780552533e-06 2.70780552533e-06" />
+                    <joint name="middle_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
+                    <geom name="middle_distal_geom" type="capsule" size="0.012288 0.009856" pos="0.009856 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                    <geom name="middle_tip_pad" type="box" size="0.0096 0.009216 0.0035" pos="0.01856 0 -0.009788" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                    <site name="middle_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01856 0 -0.013288" />
+                  </body>
+                </body>
+              </body>
+            </body>
+            <body name="ring_metacarpal" pos="0.02 -0.002 0" gravcomp="1">
+              <inertial pos="0.055 -0.015 0" mass="0.06" diaginertia="1.332e-05 6.932e-05 6.5e-05" />
+              <joint name="palm_ring" type="hinge" axis="1 0 0" range="0 0.3" armature="0.004" damping="0.05" />
+              <geom name="ring_metacarpal_geom" type="box" size="0.057 0.0145 0.021" pos="0.054 -0.0155 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+              <body name="ring_base" pos="0.121 -0.014 0" quat="0.999687516276 -0 -0 -0.0249973959147" gravcomp="1">
                 <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-                <joint name="little_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
-                <geom name="little_knuckle" type="cylinder" size="0.0066 0.01155" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
-                <body name="little_proximal" gravcomp="1">
-                  <inertial pos="0.025 0 0" mass="0.05" diaginertia="3.025e-06 1.19291666667e-05 1.19291666667e-05" />
-                  <joint name="little_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
-                  <geom name="little_proximal_geom" type="capsule" size="0.011 0.025" pos="0.025 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                  <body name="little_middle" pos="0.05 0 0" gravcomp="1">
-                    <inertial pos="0.015 0 0" mass="0.03" diaginertia="1.743126e-06 3.121563e-06 3.121563e-06" />
-                    <joint name="little_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
-                    <geom name="little_middle_geom" type="capsule" size="0.01078 0.015" pos="0.015 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                    <body name="little_distal" pos="0.03 0 0" gravcomp="1">
-                      <inertial pos="0.0135 0 0" mass="0.022" diaginertia="1.2266496e-06 1.9498248e-06 1.9498248e-06" />
-                      <joint name="little_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
-                      <geom name="little_distal_geom" type="capsule" size="0.01056 0.00822" pos="0.00822 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                      <geom name="little_tip_pad" type="box" size="0.0081 0.00792 0.0035" pos="0.01566 0 -0.00806" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                      <site name="little_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01566 0 -0.01156" />
+                <joint name="ring_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
+                <geom name="ring_knuckle" type="cylinder" size="0.00732 0.01281" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
+                <body name="ring_proximal" gravcomp="1">
+                  <inertial pos="0.0315 0 0" mass="0.05" diaginertia="3.721e-06 1.8398e-05 1.8398e-05" />
+                  <joint name="ring_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
+                  <geom name="ring_proximal_geom" type="capsule" size="0.0122 0.0315" pos="0.0315 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                  <body name="ring_middle" pos="0.063 0 0" gravcomp="1">
+                    <inertial pos="0.02 0 0" mass="0.03" diaginertia="2.14418904e-06 5.07209452e-06 5.07209452e-06" />
+                    <joint name="ring_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
+                    <geom name="ring_middle_geom" type="capsule" size="0.011956 0.02" pos="0.02 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                    <body name="ring_distal" pos="0.04 0 0" gravcomp="1">
+                      <inertial pos="0.0155 0 0" mass="0.022" diaginertia="1.508880384e-06 2.51627352533e-06 2.51627352533e-06" />
+                      <joint name="ring_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
+                      <geom name="ring_distal_geom" type="capsule" size="0.011712 0.009644" pos="0.009644 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                      <geom name="ring_tip_pad" type="box" size="0.0093 0.008784 0.0035" pos="0.01798 0 -0.009212" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                      <site name="ring_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01798 0 -0.012712" />
+                    </body>
+                  </body>
+                </body>
+              </body>
+              <body name="little_metacarpal" pos="0 -0.031 0" gravcomp="1">
+                <inertial pos="0.05 -0.014 0" mass="0.05" diaginertia="1.06166666667e-05 4.90166666667e-05 4.49333333333e-05" />
+                <joint name="palm_little" type="hinge" axis="1 0 0" range="0 0.45" armature="0.004" damping="0.05" />
+                <geom name="little_metacarpal_geom" type="box" size="0.049 0.01425 0.021" pos="0.049 -0.01525 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                <body name="little_base" pos="0.108 -0.014 0" quat="0.998200539935 -0 -0 -0.0599640064794" gravcomp="1">
+                  <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
+                  <joint name="little_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
+                  <geom name="little_knuckle" type="cylinder" size="0.0066 0.01155" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
+                  <body name="little_proximal" gravcomp="1">
+                    <inertial pos="0.025 0 0" mass="0.05" diaginertia="3.025e-06 1.19291666667e-05 1.19291666667e-05" />
+                    <joint name="little_mcp_flex" type="hinge" axis="0 1 0" range="-0.35 1.6" armature="0.002" damping="0.05" />
+                    <geom name="little_proximal_geom" type="capsule" size="0.011 0.025" pos="0.025 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                    <body name="little_middle" pos="0.05 0 0" gravcomp="1">
+                      <inertial pos="0.015 0 0" mass="0.03" diaginertia="1.743126e-06 3.121563e-06 3.121563e-06" />
+                      <joint name="little_pip" type="hinge" axis="0 1 0" range="0 1.75" armature="0.0015" damping="0.05" />
+                      <geom name="little_middle_geom" type="capsule" size="0.01078 0.015" pos="0.015 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                      <body name="little_distal" pos="0.03 0 0" gravcomp="1">
+                        <inertial pos="0.0135 0 0" mass="0.022" diaginertia="1.2266496e-06 1.9498248e-06 1.9498248e-06" />
+                        <joint name="little_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
+                        <geom name="little_distal_geom" type="capsule" size="0.01056 0.00822" pos="0.00822 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                        <geom name="little_tip_pad" type="box" size="0.0081 0.00792 0.0035" pos="0.01566 0 -0.00806" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                        <site name="little_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01566 0 -0.01156" />
+                      </body>
                     </body>
                   </body>
                 </body>
               </body>
             </body>
-          </body>
-          <body name="thumb_base" pos="0.03 0.038 -0.014" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
-            <inertial pos="0 0 0" mass="0.015" diaginertia="3e-06 3e-06 3e-06" />
-            <joint name="thumb_cmc_rot" type="hinge" axis="-0.642787609687 0 0.766044443119" range="0 1.75" armature="0.003" damping="0.05" />
-            <body name="thumb_metacarpal" gravcomp="1">
-              <inertial pos="0.033 0 0" mass="0.08" diaginertia="9.144576e-06 3.3612288e-05 3.3612288e-05" />
-              <joint name="thumb_cmc_flex" type="hinge" axis="0 1 0" range="-0.3 1.05" armature="0.003" damping="0.05" />
-              <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.033" pos="0.033 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-              <body name="thumb_mcp_link" pos="0.066 0 0" gravcomp="1">
-                <inertial pos="0 0 0" mass="0.01" diaginertia="2e-06 2e-06 2e-06" />
-                <joint name="thumb_mcp_abd" type="hinge" axis="0 0 1" range="-0.35 0.35" armature="0.002" damping="0.05" />
-                <geom name="thumb_mcp_knuckle" type="cylinder" size="0.0081 0.014175" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
-                <body name="thumb_proximal" gravcomp="1">
-                  <inertial pos="0.0235 0 0" mass="0.04" diaginertia="3.645e-06 9.18583333333e-06 9.18583333333e-06" />
-                  <joint name="thumb_mcp_flex" type="hinge" axis="0 1 0" range="-0.2 1.1" armature="0.002" damping="0.05" />
-                  <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.0235" pos="0.0235 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                  <body name="thumb_distal" pos="0.047 0 0" gravcomp="1">
-                    <inertial pos="0.018 0 0" mass="0.025" diaginertia="2.1434878125e-06 3.77174390625e-06 3.77174390625e-06" />
-                    <joint name="thumb_ip" type="hinge" axis="0 1 0" range="-0.3 1.4" armature="0.0015" damping="0.05" />
-                    <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0114525" pos="0.0114525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                    <geom name="thumb_tip_pad" type="box" size="0.0108 0.00982125 0.0035" pos="0.02088 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                    <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.02088 0 -0.014095" />
+            <body name="thumb_base" pos="0.055 0.03 -0.01" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
+              <inertial pos="0 0 0" mass="0.015" diaginertia="3e-06 3e-06 3e-06" />
+              <joint name="thumb_cmc_rot" type="hinge" axis="-0.642787609687 0 0.766044443119" range="0 1.75" armature="0.003" damping="0.05" />
+              <body name="thumb_metacarpal" gravcomp="1">
+                <inertial pos="0.037 0 0" mass="0.08" diaginertia="9.144576e-06 4.10789546667e-05 4.10789546667e-05" />
+                <joint name="thumb_cmc_flex" type="hinge" axis="0 1 0" range="-0.3 1.05" armature="0.003" damping="0.05" />
+                <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.037" pos="0.037 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                <body name="thumb_mcp_link" pos="0.074 0 0" gravcomp="1">
+                  <inertial pos="0 0 0" mass="0.01" diaginertia="2e-06 2e-06 2e-06" />
+                  <joint name="thumb_mcp_abd" type="hinge" axis="0 0 1" range="-0.35 0.35" armature="0.002" damping="0.05" />
+                  <geom name="thumb_mcp_knuckle" type="cylinder" size="0.0081 0.014175" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
+                  <body name="thumb_proximal" gravcomp="1">
+                    <inertial pos="0.0265 0 0" mass="0.04" diaginertia="3.645e-06 1.11858333333e-05 1.11858333333e-05" />
+                    <joint name="thumb_mcp_flex" type="hinge" axis="0 1 0" range="-0.2 1.1" armature="0.002" damping="0.05" />
+                    <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.0265" pos="0.0265 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                    <body name="thumb_distal" pos="0.053 0 0" gravcomp="1">
+                      <inertial pos="0.02 0 0" mass="0.025" diaginertia="2.1434878125e-06 4.40507723958e-06 4.40507723958e-06" />
+                      <joint name="thumb_ip" type="hinge" axis="0 1 0" range="-0.3 1.4" armature="0.0015" damping="0.05" />
+                      <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0134525" pos="0.0134525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                      <geom name="thumb_tip_pad" type="box" size="0.012 0.00982125 0.0035" pos="0.0232 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                      <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0232 0 -0.014095" />
+                    </body>
                   </body>
                 </body>
               </body>
@@ -146,6 +149,7 @@
     </body>
   </worldbody>
   <contact>
+    <exclude body1="hand_mount" body2="wrist_link" />
     <exclude body1="hand_mount" body2="palm" />
     <exclude body1="palm" body2="thumb_metacarpal" />
     <exclude body1="thumb_metacarpal" body2="thumb_proximal" />

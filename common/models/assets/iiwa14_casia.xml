@@ -1,6 +1,6 @@
 <mujoco model="iiwa14_casia_hand">
   <compiler angle="radian" autolimits="true" />
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" />
+  <option timestep="0.002" integrator="discrete" cone="elliptic" impratio="10" />
   <worldbody>
     <body name="iiwa_link_0">
       <inertial pos="-0.1 0 0.07" mass="5" diaginertia="0.05 0.06 0.03" />
@@ -47,7 +47,7 @@
                     <site name="iiwa_flange" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0 0 0.045" />
                     <body name="hand_mount" pos="0 0 0.045" quat="0.707106781187 -0 -0.707106781187 -0" gravcomp="1">
                       <inertial pos="0.02 0 0" mass="0.2" diaginertia="0.00016 9.5e-05 9.5e-05" />
-                      <geom name="hand_mount_geom" type="capsule" size="0.036 0.013" pos="0.013 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
+                      <geom name="hand_mount_geom" type="cylinder" size="0.036 0.015" pos="0.015 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
                       <geom name="hand_flange_plate" type="cylinder" size="0.05 0.004" pos="0.004 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.2 0.2 0.22 1" contype="1" conaffinity="3" />
                       <site name="hand_base" size="0.004" group="4" rgba="1 0.1 0.1 0.8" />
                       <body name="wrist_link" pos="0.045 0 0" gravcomp="1">
@@ -158,27 +158,27 @@
                               </body>
                             </body>
                           </body>
-                          <body name="thumb_base" pos="0.03 0.038 -0.014" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
+                          <body name="thumb_base" pos="0.055 0.03 -0.01" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.015" diaginertia="3e-06 3e-06 3e-06" />
                             <joint name="thumb_cmc_rot" type="hinge" axis="-0.642787609687 0 0.766044443119" range="0 1.75" armature="0.003" damping="0.05" />
                             <body name="thumb_metacarpal" gravcomp="1">
-                              <inertial pos="0.033 0 0" mass="0.08" diaginertia="9.144576e-06 3.3612288e-05 3.3612288e-05" />
+                              <inertial pos="0.037 0 0" mass="0.08" diaginertia="9.144576e-06 4.10789546667e-05 4.10789546667e-05" />
                               <joint name="thumb_cmc_flex" type="hinge" axis="0 1 0" range="-0.3 1.05" armature="0.003" damping="0.05" />
-                              <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.033" pos="0.033 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                              <body name="thumb_mcp_link" pos="0.066 0 0" gravcomp="1">
+                              <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.037" pos="0.037 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                              <body name="thumb_mcp_link" pos="0.074 0 0" gravcomp="1">
                                 <inertial pos="0 0 0" mass="0.01" diaginertia="2e-06 2e-06 2e-06" />
                                 <joint name="thumb_mcp_abd" type="hinge" axis="0 0 1" range="-0.35 0.35" armature="0.002" damping="0.05" />
                                 <geom name="thumb_mcp_knuckle" type="cylinder" size="0.0081 0.014175" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
                                 <body name="thumb_proximal" gravcomp="1">
-                                  <inertial pos="0.0235 0 0" mass="0.04" diaginertia="3.645e-06 9.18583333333e-06 9.18583333333e-06" />
+                                  <inertial pos="0.0265 0 0" mass="0.04" diaginertia="3.645e-06 1.11858333333e-05 1.11858333333e-05" />
                                   <joint name="thumb_mcp_flex" type="hinge" axis="0 1 0" range="-0.2 1.1" armature="0.002" damping="0.05" />
-                                  <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.0235" pos="0.0235 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                  <body name="thumb_distal" pos="0.047 0 0" gravcomp="1">
-                                    <inertial pos="0.018 0 0" mass="0.025" diaginertia="2.1434878125e-06 3.77174390625e-06 3.77174390625e-06" />
+                                  <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.0265" pos="0.0265 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                                  <body name="thumb_distal" pos="0.053 0 0" gravcomp="1">
+                                    <inertial pos="0.02 0 0" mass="0.025" diaginertia="2.1434878125e-06 4.40507723958e-06 4.40507723958e-06" />
                                     <joint name="thumb_ip" type="hinge" axis="0 1 0" range="-0.3 1.4" armature="0.0015" damping="0.05" />
-                                    <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0114525" pos="0.0114525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                    <geom name="thumb_tip_pad" type="box" size="0.0108 0.00982125 0.0035" pos="0.02088 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                                    <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.02088 0 -0.014095" />
+                                    <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0134525" pos="0.0134525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                                    <geom name="thumb_tip_pad" type="box" size="0.012 0.00982125 0.0035" pos="0.0232 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                    <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0232 0 -0.014095" />
                                   </body>
                                 </body>
                               </body>
@@ -198,6 +198,7 @@
   </worldbody>
   <contact>
     <exclude body1="iiwa_link_6" body2="hand_mount" />
+    <exclude body1="hand_mount" body2="wrist_link" />
     <exclude body1="hand_mount" body2="palm" />
     <exclude body1="palm" body2="thumb_metacarpal" />
     <exclude body1="thumb_metacarpal" body2="thumb_proximal" />
@@ -222,13 +223,13 @@
     <joint name="little_dip_coupling" joint1="little_dip" joint2="little_pip" polycoef="0 0.75 0 0 0" solref="0.005 1" />
   </equality>
   <actuator>
-    <position name="iiwa_joint_1" joint="iiwa_joint_1" kp="6000" kv="240" ctrlrange="-2.96705972839 2.96705972839" forcerange="-320 320" />
-    <position name="iiwa_joint_2" joint="iiwa_joint_2" kp="6000" kv="240" ctrlrange="-2.09439510239 2.09439510239" forcerange="-320 320" />
-    <position name="iiwa_joint_3" joint="iiwa_joint_3" kp="3000" kv="100" ctrlrange="-2.96705972839 2.96705972839" forcerange="-176 176" />
-    <position name="iiwa_joint_4" joint="iiwa_joint_4" kp="3000" kv="100" ctrlrange="-2.09439510239 2.09439510239" forcerange="-176 176" />
-    <position name="iiwa_joint_5" joint="iiwa_joint_5" kp="1200" kv="35" ctrlrange="-2.96705972839 2.96705972839" forcerange="-110 110" />
-    <position name="iiwa_joint_6" joint="iiwa_joint_6" kp="800" kv="22" ctrlrange="-2.09439510239 2.09439510239" forcerange="-40 40" />
-    <position name="iiwa_joint_7" joint="iiwa_joint_7" kp="500" kv="12" ctrlrange="-3.05432619099 3.05432619099" forcerange="-40 40" />
+    <position name="iiwa_joint_1" joint="iiwa_joint_1" kp="48000" kv="600" ctrlrange="-2.96705972839 2.96705972839" forcerange="-320 320" />
+    <position name="iiwa_joint_2" joint="iiwa_joint_2" kp="48000" kv="600" ctrlrange="-2.09439510239 2.09439510239" forcerange="-320 320" />
+    <position name="iiwa_joint_3" joint="iiwa_joint_3" kp="24000" kv="250" ctrlrange="-2.96705972839 2.96705972839" forcerange="-176 176" />
+    <position name="iiwa_joint_4" joint="iiwa_joint_4" kp="24000" kv="250" ctrlrange="-2.09439510239 2.09439510239" forcerange="-176 176" />
+    <position name="iiwa_joint_5" joint="iiwa_joint_5" kp="9600" kv="87.5" ctrlrange="-2.96705972839 2.96705972839" forcerange="-110 110" />
+    <position name="iiwa_joint_6" joint="iiwa_joint_6" kp="6400" kv="55" ctrlrange="-2.09439510239 2.09439510239" forcerange="-40 40" />
+    <position name="iiwa_joint_7" joint="iiwa_joint_7" kp="4000" kv="30" ctrlrange="-3.05432619099 3.05432619099" forcerange="-40 40" />
     <position name="wrist_pitch" joint="wrist_pitch" kp="60" kv="1.5" ctrlrange="-1.05 1.05" forcerange="-15 15" />
     <position name="wrist_yaw" joint="wrist_yaw" kp="60" kv="1.5" ctrlrange="-0.52 0.35" forcerange="-15 15" />
     <position name="palm_ring" joint="palm_ring" kp="10" kv="0.2" ctrlrange="0 0.3" forcerange="-3 3" />
