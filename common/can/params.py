@@ -19,7 +19,7 @@ class ExoDriverParams(BaseModel):
         200.0, gt=0.0, description="largest change of a tip's command [N/s]"
     )
     heartbeat_timeout_s: float = Field(
-        0.05, gt=0.0, description="no EXO_STATUS for this long -> DEVICE_SILENT [s]"
+        0.1, gt=0.0, description="no EXO_STATUS for this long -> DEVICE_SILENT [s]"
     )
     feedback_timeout_s: float = Field(
         0.1, gt=0.0, description="no operator/feedback for this long -> FEEDBACK_STALE [s]"
