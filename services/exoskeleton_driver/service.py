@@ -68,6 +68,9 @@ class ExoskeletonDriverService(Service):
         c = d.counters
         values.update(commands_sent=c.commands_sent, heartbeats=c.heartbeats,
                       device_faults=c.device_faults, fault_entries=c.fault_entries)
+        if self.device is not None:
+            for tip, f in zip(FINGERTIPS, self.device.applied_n, strict=True):
+                values[f"sim_applied_{tip}_n"] = float(f)
         if d.last_status is not None:
             values["device_state"] = int(d.last_status.state)
             values["device_temperature_c"] = d.last_status.temperature_c
