@@ -59,9 +59,10 @@ def hand_pose_images(width: int = IMAGE_W // 2, height: int = IMAGE_H // 2,
 
 
 def robot_scene_image(width: int = IMAGE_W, height: int = IMAGE_H, objects=None,
-                      arm_q_rad=(0.0, 0.55, 0.0, -1.45, 0.0, 0.95, 0.0),
+                      arm_q_rad=(0.0, 0.264, 0.0, -1.538, 0.0, 1.332, 3.0),
                       camera: str = "overview", hand_pose_name: str = "open") -> np.ndarray:
-    """RGB image of the arm + hand at the table with `objects` (None: all)."""
+    """RGB image of the arm + hand at the table with `objects` (None: all). The default arm
+    pose holds the palm centre 0.42 m above the table in front of the bottle, fingers down."""
     import mujoco
 
     from common.models.robot import ARM_JOINT_NAMES

@@ -93,7 +93,7 @@ def _build_rigid(name: str, x: float, y: float, yaw: float) -> ET.Element:
         b = _rigid_body(name, x, y, yaw, 0.004)
         for side, yy in (("l", 0.034), ("r", -0.034)):
             _geom(b, f"glasses_lens_{side}", "cylinder", (0.028, 0.004), pos=(0, yy, 0),
-                  rgba="0.6 0.8 0.9 0.6", mass=0.01)
+                  rgba="0.6 0.8 0.9 0.6", mass=0.015)
             _geom(b, f"glasses_temple_{side}", "box", (0.065, 0.003, 0.004),
                   pos=(-0.07, yy * 1.7, 0), rgba="0.1 0.1 0.1 1", mass=0.008)
         _geom(b, "glasses_bridge", "box", (0.004, 0.01, 0.004), pos=(0.01, 0, 0),
@@ -267,8 +267,8 @@ def _add_environment(doc: ET.Element, table: bool) -> ET.Element:
                           material="table_mat", contype="0", conaffinity="0")
         ET.SubElement(world, "camera", name="overview", pos="1.9 -1.5 1.3",
                       xyaxes="0.62 0.78 0 -0.3 0.24 0.92")
-        ET.SubElement(world, "camera", name="workspace", pos="1.35 0 0.75",
-                      xyaxes="0 1 0 -0.5 0 0.87")
+        ET.SubElement(world, "camera", name="workspace", pos="1.55 -0.25 0.95",
+                      xyaxes="0.17 0.985 0 -0.52 0.09 0.85")
     return world
 
 
