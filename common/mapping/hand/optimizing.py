@@ -74,12 +74,19 @@ class OptimizingMapper(HandMapper):
         self._gq = np.zeros(kin.nq)
         self._best_u = self._u_prev.copy()
         self._best_cost = np.inf
+        self._cache_u = np.zeros(kin.nu)
+        self._cache_g = np.zeros(kin.nu)
+        self._cache_f = 0.0
+        self._cache_valid = False
         s = cfg.solver
+        # SLSQP starts from an identity Hessian: its first step is -grad. Scaling the cost
+        # so that step is about the right length saves iterations (the minimum is the same).
+        self._scale = s.objective_scale
         opt = nlopt.opt(nlopt.LD_SLSQP, kin.nu)
         opt.set_lower_bounds(kin.u_lower_rad)
         opt.set_upper_bounds(kin.u_upper_rad)
         opt.set_min_objective(self._objective)
-        opt.set_ftol_abs(s.ftol_abs)
+        opt.set_ftol_abs(s.ftol_abs * s.objective_scale)
         opt.set_xtol_abs(s.xtol_abs_rad)
         opt.set_maxeval(s.max_evals)
         opt.set_maxtime(s.max_time_s)
@@ -93,9 +100,22 @@ class OptimizingMapper(HandMapper):
 
     # ------------------------------------------------------------------ objective
     def _objective(self, u: np.ndarray, grad: np.ndarray) -> float:
+        # SLSQP's line search asks for f alone and then for f and grad at the same point:
+        # compute both every time (the Jacobians cost little next to the call overhead) and
+        # answer the repeat from the cache.
+        if self._cache_valid and np.array_equal(u, self._cache_u):
+            if grad.size > 0:
+                grad[:] = self._cache_g
+            return self._cache_f
+        f = self._evaluate(u)
+        if grad.size > 0:
+            grad[:] = self._cache_g
+        return f
+
+    def _evaluate(self, u: np.ndarray) -> float:
+        """Cost at u [rad]; leaves the scaled gradient in ``_cache_g``."""
         kin = self.kin
-        need_grad = grad.size > 0
-        P = kin.update(u, with_jacobian=need_grad)
+        P = kin.update(u)
         R = self._incidence @ P
         R -= self.targets.target_m
         wR = R * self.targets.w1[:, None]
@@ -109,17 +129,19 @@ class OptimizingMapper(HandMapper):
             nrm = np.sqrt(sq + self._delta * self._delta)
             w2 = self.targets.w2_s1
             cost += float(w2 @ (nrm - self._delta))
-        if need_grad:
-            gq = kin.point_grad_to_q(self._incidence_T2 @ wR)
-            if self._has_term:
-                gq[self._term_q] += (w2 / nrm)[self._term_group] * e
-            g = gq @ kin.B
-            g += (2.0 * self._w3) * BtB_du
-            grad[:] = g
+        gq = kin.point_grad_to_q(self._incidence_T2 @ wR)
+        if self._has_term:
+            gq[self._term_q] += (w2 / nrm)[self._term_group] * e
+        g = gq @ kin.B
+        g += (2.0 * self._w3) * BtB_du
+        np.multiply(g, self._scale, out=self._cache_g)
         if cost < self._best_cost:
             self._best_cost = cost
             self._best_u[:] = u
-        return cost
+        self._cache_u[:] = u
+        self._cache_f = cost * self._scale
+        self._cache_valid = True
+        return self._cache_f
 
     # ------------------------------------------------------------------ solve
     def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
@@ -129,6 +151,7 @@ class OptimizingMapper(HandMapper):
             self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
         u0 = self.kin.clamp_free(self._u_prev)
         self._best_cost = np.inf
+        self._cache_valid = False  # targets changed
         try:
             self._opt.optimize(u0)
             code = self._opt.last_optimize_result()
