@@ -92,8 +92,8 @@ class ExoskeletonDriverConfig(ServiceConfig):
 class RobotDriverConfig(ServiceConfig):
     """The robot (MuJoCo simulation or hardware) behind the safety layer.
 
-    Rates are divided down from ``control_rate_hz`` (each publication happens every k-th
-    control tick), so choose rates that divide it. Safety values: design.md "Safety".
+    Publications are scheduled on the clock and sent from the control tick, so no rate can
+    exceed ``control_rate_hz``. Safety values: design.md "Safety".
     """
 
     backend: str = "mujoco"
@@ -123,6 +123,9 @@ class RobotDriverConfig(ServiceConfig):
     """Fraction of that speed used after arming until the command has caught up."""
     limit_margin_rad: float = Field(0.005, ge=0.0, le=0.1)
     """Commands stay this far inside the model's joint limits [rad]."""
+    home_slave_arm_q_rad: list[float] | None = Field(None, min_length=9, max_length=9)
+    """Simulated robot's start pose: iiwa 1..7, wrist pitch, yaw [rad] (None: the hand
+    over the table, ``common.sim.robot_sim.HOME_SLAVE_ARM_Q_RAD``)."""
     max_catch_up_steps: int = Field(8, ge=1, le=100)
     """Physics steps one control tick may run to catch up with the wall clock; beyond that
     the simulation drops time (counted as ``sim.dropped_steps``) rather than lag forever."""

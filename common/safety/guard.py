@@ -165,6 +165,11 @@ class SafetyGuard:
         self.counters["applied"] += 1
         return Verdict.APPLIED
 
+    def keepalive(self, stream: str, now_s: float) -> None:
+        """The stream's source is alive but has no new goal (clutch open, failed solve):
+        feed its watchdog; the goal stays where it is and an armed robot stays armed."""
+        self.watchdogs[stream].feed(now_s)
+
     def update(self, now_s: float) -> np.ndarray:
         """Run the watchdog and advance the command to ``now_s`` [s]; returns the command [rad].
 

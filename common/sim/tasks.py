@@ -48,8 +48,8 @@ TASKS: dict[str, TaskSpec] = {
     "pinch_phone": TaskSpec("pinch_phone", ("phone",), "phone"),
     # The upper block must rest on the lower one (lifted by ≥ lift_height_m with respect to
     # its own rest height and within the support's footprint) for hold_s.
-    "stack_blocks": TaskSpec("stack_blocks", ("block_a", "block_b"), "block_a",
-                             support="block_b", hold_s=2.0),
+    "stack_blocks": TaskSpec("stack_blocks", ("red_block", "green_block"), "red_block",
+                             support="green_block", hold_s=2.0),
 }
 
 

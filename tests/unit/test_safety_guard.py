@@ -202,3 +202,21 @@ def test_command_never_exceeds_limits_or_speed(cmds):
         assert (cmd >= LOWER).all() and (cmd <= UPPER).all()
         assert (np.abs(cmd - prev) <= SPEED * min(gap, 0.02) + 1e-12).all()
         prev = cmd.copy()
+
+
+def test_keepalive_prevents_hold_without_moving():
+    g = make_guard()
+    g.arm(np.zeros(N), 0.0)
+    t = run(g, 0.0, 0.05, lambda t: g.submit("arm", np.array([0.02, 0.0]), t))
+    reached = run(g, t, t + 0.05, lambda t: g.submit("arm", np.array([0.02, 0.0]), t))
+    frozen = g.command_rad.copy()
+    run(g, reached, reached + 0.5, lambda t: g.keepalive("arm", t))
+    assert g.mode is Mode.RUNNING
+    np.testing.assert_array_equal(g.command_rad, frozen)
+
+
+def test_keepalive_alone_does_not_start_running():
+    g = make_guard()
+    g.arm(np.zeros(N), 0.0)
+    run(g, 0.0, 0.3, lambda t: g.keepalive("arm", t))
+    assert g.mode is Mode.ARMED

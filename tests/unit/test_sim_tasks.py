@@ -54,12 +54,12 @@ def test_missing_object_names_the_config_fix():
 
 def test_stack_needs_the_block_over_the_support():
     crit = criterion_for("stack_blocks")
-    crit.update(scene(0.0, block_a=(0.5, 0.1, 0.775), block_b=(0.6, 0.0, 0.775)))
+    crit.update(scene(0.0, red_block=(0.5, 0.1, 0.775), green_block=(0.6, 0.0, 0.775)))
     for i in range(1, 30):  # held in the air beside the stack: no success
-        crit.update(scene(i * 0.1, block_a=(0.5, 0.1, 0.83), block_b=(0.6, 0.0, 0.775)))
+        crit.update(scene(i * 0.1, red_block=(0.5, 0.1, 0.83), green_block=(0.6, 0.0, 0.775)))
     assert not crit.result().success
-    for i in range(30, 60):  # resting on top of block_b
-        crit.update(scene(i * 0.1, block_a=(0.6, 0.005, 0.83), block_b=(0.6, 0.0, 0.775)))
+    for i in range(30, 60):  # resting on top of green_block
+        crit.update(scene(i * 0.1, red_block=(0.6, 0.005, 0.83), green_block=(0.6, 0.0, 0.775)))
     assert crit.result().success
 
 

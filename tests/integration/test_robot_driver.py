@@ -1,0 +1,289 @@
+"""robot_driver as its own process over Zenoh: bad targets never push the robot past its
+limits, the watchdog holds within 150 ms and nothing moves afterwards, returning commands
+move the robot only after control/arm, and control/estop stops it (latched until reset)."""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from common.config import ZenohConfig
+from common.messages import ArmTarget, HandTarget, RobotState
+from common.models import HAND_MAPPER_JOINT_NAMES, ROBOT_JOINT_NAMES, joint_limits_rad
+from common.sim.robot_sim import HOME_SLAVE_ARM_Q_RAD
+from common.transport import MetricsRegistry, Publisher, call_control, full_key, open_session
+from common.transport.session import close_session
+from tests.conftest import free_port, wait_for
+
+pytestmark = pytest.mark.integration
+
+LOWER, UPPER = joint_limits_rad(ROBOT_JOINT_NAMES)
+HOME_ARM = np.array(HOME_SLAVE_ARM_Q_RAD)
+HAND_OPEN = np.zeros(len(HAND_MAPPER_JOINT_NAMES))
+J = {n: i for i, n in enumerate(ROBOT_JOINT_NAMES)}
+WRIST_PITCH = 7  # index in ArmTarget.q_rad (iiwa 1..7, wrist_pitch, wrist_yaw)
+HOLD_BUDGET_S = 0.150
+LIMIT_TOL_RAD = 0.03  # servo overshoot / soft joint limits beyond the clamped command
+STILL_RAD = 0.01  # "does not move": joint drift bound while stopped
+
+
+class Driver:
+    """A robot_driver process plus this test's session on its loopback endpoint."""
+
+    def __init__(self, processes, rig: str, *sets: str) -> None:
+        self.rig = rig
+        port = free_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        args = ["-m", "services.cli", "run", "robot_driver", "--rig", rig, "--mode", "peer",
+                "--listen", endpoint, "--log-level", "warning"]
+        for s in sets:
+            args += ["--set", s]
+        self.proc = processes.start([sys.executable, *args])
+        self.session = open_session(ZenohConfig(mode="peer", connect=[endpoint]))
+        self.states: list[tuple[int, RobotState]] = []  # (receive time [ns], state)
+        self._lock = threading.Lock()
+        self._sub = self.session.declare_subscriber(full_key(rig, "robot/state"), self._on_state)
+        reg = MetricsRegistry()
+        self.arm_pub = Publisher(self.session, full_key(rig, "robot/arm/target"), ArmTarget,
+                                 reg, "arm")
+        self.hand_pub = Publisher(self.session, full_key(rig, "robot/hand/target"), HandTarget,
+                                  reg, "hand")
+        wait_for(lambda: self.states or self.proc.poll() is not None, 30.0,
+                 what="the first robot/state")
+        assert self.proc.poll() is None, self.proc.stderr.read().decode()[-2000:]
+
+    def _on_state(self, sample) -> None:
+        t_ns = time.time_ns()
+        msg = RobotState.decode(sample.payload.to_bytes())
+        with self._lock:
+            self.states.append((t_ns, msg))
+
+    def latest(self) -> RobotState:
+        with self._lock:
+            return self.states[-1][1]
+
+    def since(self, t_ns: int) -> list[tuple[int, RobotState]]:
+        with self._lock:
+            return [(t, s) for t, s in self.states if t >= t_ns]
+
+    def control(self, action: str, **args):
+        return call_control(self.session, self.rig, action, args, timeout_s=5.0)
+
+    def send(self, arm_q: np.ndarray | None = None, hand_q: np.ndarray | None = None) -> None:
+        if arm_q is not None:
+            self.arm_pub.put(ArmTarget(q_rad=np.asarray(arm_q, dtype=float)))
+        if hand_q is not None:
+            self.hand_pub.put(HandTarget(q_rad=np.asarray(hand_q, dtype=float)))
+
+    def stream(self, duration_s: float, arm_fn=None, hand_fn=None, rate_hz: float = 100.0,
+               extra=None) -> int:
+        """Publish targets at ``rate_hz`` for ``duration_s``; returns the last put's time [ns]."""
+        t0 = time.monotonic()
+        last_ns = 0
+        k = 0
+        while (t := time.monotonic() - t0) < duration_s:
+            self.send(arm_fn(t) if arm_fn else None, hand_fn(t) if hand_fn else None)
+            if extra is not None:
+                extra(k)
+            last_ns = time.time_ns()
+            k += 1
+            time.sleep(max(0.0, t0 + k / rate_hz - time.monotonic()))
+        return last_ns
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        close_session(self.session)
+
+
+@pytest.fixture
+def driver_factory(processes, rig):
+    made: list[Driver] = []
+
+    def make(*sets: str) -> Driver:
+        d = Driver(processes, rig, *sets)
+        made.append(d)
+        return d
+
+    yield make
+    for d in made:
+        d.close()
+
+
+def q_of(states) -> np.ndarray:
+    return np.array([s.q_rad for _, s in states])
+
+
+# Tests that are not about the watchdog use a longer hold timeout: on a loaded 2-core machine
+# a scheduling stall of the test's publisher must not turn into a (correct) hold there.
+RELAXED = ("hold_timeout_s=0.5", "estop_timeout_s=3.0")
+
+
+def test_bad_targets_never_move_the_robot_beyond_its_limits(driver_factory):
+    d = driver_factory("auto_arm=true", *RELAXED)
+    out_arm = HOME_ARM.copy()
+    out_arm[3] = -6.0  # iiwa_joint_4, limit -120 deg
+    out_arm[WRIST_PITCH] = -6.0  # limit -1.05 rad
+    out_arm[8] = 6.0  # wrist_yaw, limit +0.35 rad
+    out_hand = np.full(len(HAND_MAPPER_JOINT_NAMES), 6.0)
+    nan_arm = HOME_ARM.copy()
+    nan_arm[0] = np.nan
+    beyond_schema = np.full(len(HAND_MAPPER_JOINT_NAMES), 50.0)  # outside the ±2π wire range
+    key_arm = full_key(d.rig, "robot/arm/target")
+    key_hand = full_key(d.rig, "robot/hand/target")
+
+    def bad(k: int) -> None:
+        d.session.put(key_arm, b"\x00\xff garbage \x13")  # raw bytes, not msgpack
+        d.session.put(key_hand, b"\x93\x01\x02")  # msgpack, but not a map
+        d.send(arm_q=nan_arm)
+        d.hand_pub.put(HandTarget(q_rad=beyond_schema))
+        if k % 10 == 0:
+            wrong_len = ArmTarget(q_rad=np.full(12, 1.0))
+            d.session.put(key_arm, wrong_len.stamped(k).encode())
+
+    t0 = time.time_ns()
+    d.stream(2.5, lambda t: out_arm, lambda t: out_hand, extra=bad)
+    time.sleep(0.3)
+    states = d.since(t0)
+    q = q_of(states)
+    assert len(q) > 200
+    assert np.isfinite(q).all()
+    over = np.maximum(q - (UPPER + LIMIT_TOL_RAD), 0) + np.maximum((LOWER - LIMIT_TOL_RAD) - q, 0)
+    worst = int(np.argmax(over.max(axis=0)))
+    assert over.max() == 0.0, (f"{ROBOT_JOINT_NAMES[worst]} left its limits by "
+                               f"{over.max():.3f} rad")
+    # The clamped targets were applied: the robot went to the limits it was pushed toward
+    # (where nothing blocks it: a fully closed hand jams its fingers into each other).
+    last = q[-1]
+    modes = [(s.mode, s.reason) for _, s in states]
+    assert last[J["iiwa_joint_4"]] < LOWER[J["iiwa_joint_4"]] + 0.05, sorted(set(modes))
+    assert last[J["wrist_yaw"]] > UPPER[J["wrist_yaw"]] - 0.05
+    assert last[J["index_mcp_flex"]] > 0.5
+    assert states[-1][1].mode in ("running", "hold")
+
+
+def test_hold_when_commands_stop_and_robot_stays_still(driver_factory):
+    d = driver_factory("auto_arm=true")
+
+    def arm(t: float) -> np.ndarray:
+        q = HOME_ARM.copy()
+        q[6] += 0.15 * np.sin(2.0 * t)  # iiwa_joint_7 swings slowly
+        q[WRIST_PITCH] += 0.1 * t
+        return q
+
+    last_ns = d.stream(0.8, arm, lambda t: HAND_OPEN)
+    assert d.latest().mode == "running"
+    wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
+    first_hold = next((t, s) for t, s in d.since(last_ns) if s.mode == "hold")
+    latency_s = (first_hold[0] - last_ns) * 1e-9
+    assert latency_s <= HOLD_BUDGET_S, f"hold came {latency_s * 1e3:.0f} ms after the last command"
+    assert "stale" in first_hold[1].reason
+    time.sleep(0.6)
+    after = q_of(d.since(first_hold[0]))
+    drift = np.abs(after - first_hold[1].q_rad).max()
+    assert drift < STILL_RAD, f"robot moved {drift:.4f} rad in hold"
+    # ... and past the e-stop timeout it latches an e-stop, still without moving.
+    wait_for(lambda: d.latest().mode == "estop", 1.5, 0.01, "estop")
+    assert np.abs(d.latest().q_rad - first_hold[1].q_rad).max() < STILL_RAD
+    reply = d.control("arm")
+    assert not reply.ok and reply.mode == "estop"
+
+
+def test_commands_returning_after_hold_move_only_after_arm(driver_factory):
+    d = driver_factory("auto_arm=true")
+    d.stream(0.4, lambda t: HOME_ARM, lambda t: HAND_OPEN)
+    wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
+    q_hold = d.latest().q_rad.copy()
+    moved = HOME_ARM.copy()
+    moved[WRIST_PITCH] += 0.4
+    t_resume = time.time_ns()
+    d.stream(0.5, lambda t: moved, lambda t: HAND_OPEN)  # ends before the 1 s e-stop timeout
+    resumed = d.since(t_resume)
+    assert all(s.mode == "hold" for _, s in resumed)
+    assert np.abs(q_of(resumed) - q_hold).max() < STILL_RAD
+    reply = d.control("arm")
+    assert reply.ok and reply.mode == "armed", reply.message
+    d.stream(0.6, lambda t: moved, lambda t: HAND_OPEN)
+    st = d.latest()
+    assert st.mode == "running"
+    assert st.q_rad[J["wrist_pitch"]] - q_hold[J["wrist_pitch"]] > 0.2
+    assert st.applied_t_ns > 0 and st.src_t_ns > 0
+
+
+def test_starts_idle_and_ignores_commands_until_armed(driver_factory):
+    d = driver_factory(*RELAXED)
+    assert d.latest().mode == "idle"
+    q0 = d.latest().q_rad.copy()
+    moved = HOME_ARM.copy()
+    moved[WRIST_PITCH] += 0.4
+    t0 = time.time_ns()
+    d.stream(0.3, lambda t: moved)
+    assert all(s.mode == "idle" for _, s in d.since(t0))
+    assert np.abs(d.latest().q_rad - q0).max() < STILL_RAD
+    t_arm = time.time_ns()
+    assert d.control("arm").mode == "armed"
+    d.stream(0.5, lambda t: moved)
+    assert "running" in {s.mode for _, s in d.since(t_arm)}
+    assert d.latest().q_rad[J["wrist_pitch"]] - q0[J["wrist_pitch"]] > 0.15
+
+
+def test_control_estop_stops_the_robot_until_reset_and_arm(driver_factory):
+    d = driver_factory("auto_arm=true", *RELAXED)
+
+    def sweep(t: float) -> np.ndarray:
+        q = HOME_ARM.copy()
+        q[WRIST_PITCH] += 0.8 * t
+        return q
+
+    sent = threading.Thread(target=lambda: d.stream(3.0, sweep, lambda t: HAND_OPEN))
+    sent.start()
+    try:
+        time.sleep(0.5)
+        assert d.latest().mode == "running"
+        reply = d.control("estop")
+        assert reply.ok and reply.mode == "estop"
+        t_stop = time.time_ns()
+        time.sleep(0.1)
+        q_stop = d.latest().q_rad.copy()
+        time.sleep(0.5)  # commands keep coming: the robot must not follow them
+        later = d.since(t_stop + 100_000_000)
+        assert all(s.mode == "estop" for _, s in later)
+        assert np.abs(q_of(later) - q_stop).max() < STILL_RAD
+        assert not d.control("arm").ok
+        assert d.control("reset").mode == "idle"
+        assert d.control("arm").mode == "armed"
+        time.sleep(0.3)
+        assert d.latest().mode == "running"
+    finally:
+        sent.join()
+
+
+def test_state_and_force_rates_and_scene(driver_factory):
+    d = driver_factory("auto_arm=true", *RELAXED)
+    got = {"force": 0, "scene": []}
+
+    def on_force(_):
+        got["force"] += 1
+
+    def on_scene(sample):
+        from common.messages import SceneState
+        got["scene"].append(SceneState.decode(sample.payload.to_bytes()))
+
+    subs = [d.session.declare_subscriber(full_key(d.rig, "robot/fingertip_force"), on_force),
+            d.session.declare_subscriber(full_key(d.rig, "robot/scene"), on_scene)]
+    n0 = len(d.states)
+    time.sleep(2.0)
+    n_state, n_force = len(d.states) - n0, got["force"]
+    for s in subs:
+        s.undeclare()
+    assert n_state / 2.0 >= 95, f"robot/state at {n_state / 2.0:.0f} Hz"
+    assert n_force / 2.0 >= 190, f"robot/fingertip_force at {n_force / 2.0:.0f} Hz"
+    scene = got["scene"][-1]
+    assert scene.names == ["table", "bottle"]
+    bottle = np.asarray(scene.poses).reshape(-1, 7)[1]
+    assert 0.05 < bottle[2] < 0.15  # standing on the table top (z = 0)
+    reply = d.control("scene_reset", seed=3)
+    assert reply.ok and "bottle" in reply.message
