@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 from common.can.params import ExoDriverParams, SimExoParams
 from common.config import ServiceConfig, register
 from common.force import ForceLawParams
+from common.mapping.arm.mapper import ArmMapperParams
 
 
 @register("capture")
@@ -53,6 +54,15 @@ class HandMapperConfig(ServiceConfig):
 @register("arm_mapper")
 class ArmMapperConfig(ServiceConfig):
     """Three IMUs → slave-arm joint targets (eq 5–8)."""
+
+    mapping: ArmMapperParams = Field(default_factory=ArmMapperParams)
+    """Eq 5–8 parameters, workspace, operator arm (``common.mapping.arm.ArmMapperParams``)."""
+    calibration_samples: int = Field(10, ge=1, le=1000)
+    """IMU samples averaged by control/calibrate (the last ones received)."""
+    engage_from_robot_state: bool = True
+    """Engage from the measured robot pose (``robot/state``) rather than the last target."""
+    robot_state_max_age_s: float = Field(0.5, gt=0.0)
+    """A ``robot/state`` older than this is not used to engage [s]."""
 
 
 @register("force_mapper")
