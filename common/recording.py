@@ -86,6 +86,7 @@ class SessionWriter:
                   "created_t_ns": time.time_ns(), **(meta or {})}
         self._offset = len(MAGIC)
         self._append(msgpack.packb(header, use_bin_type=True))
+        self._f.flush()  # a reader (or a crash) right away still finds a valid file
         self.closed = False
 
     def _append(self, body: bytes) -> int:

@@ -21,6 +21,7 @@ import ctypes
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -67,6 +68,27 @@ def task_objects(task: str) -> list[str]:
     if task.startswith("grasp_"):
         return [task.removeprefix("grasp_")]
     raise KeyError(f"unknown task {task!r}; tasks: {sorted(TASKS)} or grasp_<object>")
+
+
+def free_base_port(count: int = len(STACK_SERVICES) + 1) -> int:
+    """A base port with ``count`` free consecutive loopback ports (for tests and benchmarks).
+
+    Best effort: another program may take a port between this check and its use.
+    """
+    for _ in range(100):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            base = s.getsockname()[1]
+        if base + count >= 65000:
+            continue
+        try:
+            for port in range(base, base + count):
+                with socket.socket() as t:
+                    t.bind(("127.0.0.1", port))
+        except OSError:
+            continue
+        return base
+    raise RuntimeError("no free block of loopback ports found")
 
 
 class Stack:

@@ -73,6 +73,8 @@ class OperatorParams(BaseModel):
     force_threshold_n: float = Field(
         1.2, gt=0.0, le=6.5, description="felt fingertip force that ends a grasp closure [N]")
     calibration_hold_s: float = Field(1.0, gt=0.0, description="time in each calibration pose")
+    robot_wait_s: float = Field(
+        30.0, gt=0.0, description="how long to wait for the robot to be armed [s]")
     grasp_squeeze: float = Field(
         0.15, ge=0.0, le=1.0, description="extra closure past first felt contact (0..1)")
 

@@ -283,14 +283,14 @@ class ObjectInfo:
 #: Sizes a person would estimate by eye. Names are robot/scene object names.
 OBJECTS: dict[str, ObjectInfo] = {
     "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.0, diameter_m=0.07),
-    "phone": ObjectInfo(half_width_m=0.0045, grasp_height_m=0.0, grip="pinch",
-                        diameter_m=0.009),
-    "red_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
-    "green_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
-    "yellow_block": ObjectInfo(half_width_m=0.025, grip="pinch", diameter_m=0.05),
-    "cleanser": ObjectInfo(half_width_m=0.03, diameter_m=0.06),
+    "phone": ObjectInfo(half_width_m=0.006, grasp_height_m=0.0, grip="pinch",
+                        diameter_m=0.012),
+    "red_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
+    "green_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
+    "yellow_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
+    "cleanser_bottle": ObjectInfo(half_width_m=0.028, diameter_m=0.056),
     "flashlight": ObjectInfo(half_width_m=0.02, diameter_m=0.04),
-    "wine_glass": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
+    "wine_glass": ObjectInfo(half_width_m=0.042, grasp_height_m=0.13, diameter_m=0.084),
     "cup": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
 }
 
@@ -321,11 +321,21 @@ def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02) -> TargetFn
     return target
 
 
-def _place_point(xy_m: tuple[float, float], z_m: float) -> TargetFn:
+def _place_on(held: str, support: str, block_m: float, clearance_m: float) -> TargetFn:
+    """Palm target that puts the held object ``clearance_m`` above the top of ``support``.
+
+    The hand-to-object offset is measured when the carry starts (a person sees how the
+    block sits in the hand) and the support is tracked, so the block lands on it.
+    """
+    memo: dict[str, np.ndarray] = {}
+
     def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
-        if op.robot_target_m is None:
+        if held not in obs.objects or support not in obs.objects or obs.hand_pos_m is None:
             return None
-        return np.array([xy_m[0], xy_m[1], z_m])
+        if "offset" not in memo:
+            memo["offset"] = obs.hand_pos_m - np.asarray(obs.objects[held][:3], float)
+        top = np.asarray(obs.objects[support][:3], float) + np.array([0.0, 0.0, block_m])
+        return top + memo["offset"] + np.array([0.0, 0.0, clearance_m])
 
     return target
 
@@ -352,7 +362,7 @@ def calibration_steps(params: OperatorParams, hand: HandModel) -> list[Step]:
         Posture("glove_fist", q7_zero, hand.pose("fist"), 0.7, hold,
                 Event("calibrate", {"what": "glove", "pose": "fist"}), 0.5 * hold),
         Posture("ready", READY_POSE_RAD, open_hand, 2.0, 0.3),
-        WaitFor("wait_robot", _robot_running, timeout_s=30.0),
+        WaitFor("wait_robot", _robot_running, timeout_s=params.robot_wait_s),
         Engage(),
     ]
 
@@ -390,22 +400,23 @@ def _pinch_steps(name: str, hand: HandModel, lift_m: float, hold_s: float,
     ]
 
 
-def _stack_steps(hand: HandModel, blocks: tuple[str, ...], place_xy: tuple[float, float],
-                 table_z_m: float, block_m: float) -> list[Step]:
+def _stack_steps(hand: HandModel, pairs: tuple[tuple[str, str], ...], block_m: float
+                 ) -> list[Step]:
+    """Pick each block and put it on its support: (held, support) pairs, in order."""
     steps: list[Step] = []
     pinch = hand.pose("pinch_index")
-    for level, name in enumerate(blocks):
-        z_place = table_z_m + block_m * (level + 0.5) + 0.005
+    for name, support in pairs:
         steps += [
             ShapeHand(f"{name}:open", 0.3 * pinch, 0.6),
             Reach(f"{name}:approach", _grasp_point(name, 0.08, lead_m=-0.04), tol_m=0.02),
             Reach(f"{name}:reach", _grasp_point(name, 0.0, lead_m=-0.04), tol_m=0.01),
             CloseHand(f"{name}:pinch", pinch, duration_s=1.2),
-            MoveBy(f"{name}:lift", (0.0, 0.0, block_m * (level + 1) + 0.06)),
-            Reach(f"{name}:carry", _place_point(place_xy, z_place + 0.04), tol_m=0.012),
-            MoveBy(f"{name}:lower", (0.0, 0.0, -0.04), tol_m=0.008),
+            MoveBy(f"{name}:lift", (0.0, 0.0, block_m + 0.06)),
+            Reach(f"{name}:carry", _place_on(name, support, block_m, 0.03), tol_m=0.012),
+            Reach(f"{name}:lower", _place_on(name, support, block_m, 0.004), tol_m=0.008),
             ShapeHand(f"{name}:release", 0.3 * pinch, 0.6),
             MoveBy(f"{name}:retreat", (0.0, 0.0, 0.08)),
+            Hold(f"{name}:watch", 2.5),
         ]
     return steps
 
@@ -415,16 +426,14 @@ TASK_NAMES: tuple[str, ...] = ("grasp_bottle", "pinch_phone", "stack_blocks") + 
 
 
 def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: float = 0.12,
-               hold_s: float = 6.5, stack_place_xy: tuple[float, float] = (0.6, -0.2),
-               table_z_m: float = 0.0, block_m: float = 0.05,
-               calibrate: bool = True) -> list[Step]:
+               hold_s: float = 6.5, block_m: float = 0.06, calibrate: bool = True) -> list[Step]:
     """The steps of ``task`` (``grasp_<object>``, ``pinch_phone``, ``stack_blocks``).
 
     Args:
         lift_m: how high to lift [m] (the success criterion wants ≥ 0.05 m).
         hold_s: how long to hold it up [s] (the criterion wants ≥ 5 s).
-        stack_place_xy, table_z_m, block_m: where the stack goes, the table height and
-            block edge [m] (robot base frame).
+        block_m: block edge [m] (stack_blocks puts the red block on the green one, the
+            order of ``common.sim.tasks``).
         calibrate: start with the calibration routine and clutch engage.
 
     Raises:
@@ -433,8 +442,7 @@ def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: fl
     if task == "pinch_phone":
         body = _pinch_steps("phone", hand, lift_m, hold_s)
     elif task == "stack_blocks":
-        body = _stack_steps(hand, ("red_block", "green_block", "yellow_block"),
-                            stack_place_xy, table_z_m, block_m)
+        body = _stack_steps(hand, (("red_block", "green_block"),), block_m)
     elif task.startswith("grasp_"):
         body = _power_grasp_steps(task.removeprefix("grasp_"), hand, lift_m, hold_s)
     else:

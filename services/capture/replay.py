@@ -26,16 +26,20 @@ class Replayer:
     Args:
         path: the session file (``teleop record --out FILE``).
         publish: ``publish(key, message)`` — the capture service's publishers.
+        ready: True once someone listens (the replay waits ≤ ``ready_timeout_s`` for it).
     """
 
     def __init__(self, path: str, publish: Callable[[str, Message], None], speed: float = 1.0,
-                 loop: bool = False) -> None:
+                 loop: bool = False, ready: Callable[[], bool] | None = None,
+                 ready_timeout_s: float = 5.0) -> None:
         self.reader = SessionReader.open(path)
         self.records = [r for r in self.reader if r.key in REPLAYED_KEYS]
         if not self.records:
             raise ValueError(f"{path} holds no operator messages ({', '.join(REPLAYED_KEYS)}); "
                              f"it has {sorted(self.reader.keys())}")
         self.publish = publish
+        self.ready = ready
+        self.ready_timeout_s = ready_timeout_s
         self.speed = speed
         self.loop = loop
         self.sent = 0
@@ -54,6 +58,12 @@ class Replayer:
         self._thread.join(1.0)
 
     def _run(self) -> None:
+        # Wait (bounded) for a subscriber to be connected: the mesh links up in the
+        # background, and the start of a session must not be played to nobody.
+        deadline = time.monotonic() + self.ready_timeout_s
+        while self.ready is not None and not self.ready() and time.monotonic() < deadline:
+            if self._stop.wait(0.05):
+                return
         t_first = self.records[0].t_ns
         while not self._stop.is_set():
             start_s = time.monotonic()

@@ -70,7 +70,11 @@ class CaptureService(Service):
                 if pub is not None:
                     pub.put(msg)
 
-            self.replayer = Replayer(cfg.replay_file, publish, cfg.replay_speed, cfg.replay_loop)
+            def listened() -> bool:
+                return _has_subscriber(self.glove_pub) or _has_subscriber(self.imu_pub)
+
+            self.replayer = Replayer(cfg.replay_file, publish, cfg.replay_speed, cfg.replay_loop,
+                                     ready=listened)
             self.replayer.start()
             self.phase = "replay"
             return
@@ -168,6 +172,15 @@ class CaptureService(Service):
             if not replies:
                 time.sleep(0.2)
         return replies
+
+
+def _has_subscriber(pub) -> bool:
+    """True if a subscriber matches the publisher's key (zenoh matching status)."""
+    raw = getattr(pub, "_pub", None)  # the zenoh publisher inside common.transport's wrapper
+    try:
+        return bool(raw.matching_status.matching)
+    except Exception:  # an older zenoh without matching status: do not wait
+        return True
 
 
 def _next_due(prev_due_s: float, now_s: float, rate_hz: float) -> float:

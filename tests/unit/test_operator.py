@@ -176,10 +176,10 @@ def test_force_feedback_stops_the_closure_at_the_threshold():
 
 
 def test_operator_reports_the_step_that_timed_out():
-    params = OperatorParams(force_feedback=False)
+    params = OperatorParams(force_feedback=False, robot_wait_s=2.0)
     op = SimOperator(build_task("grasp_bottle", params, default_hand()), params)
     t = 0.0
-    for _ in range(int(40 / DT)):  # the robot never reports "running"
+    for _ in range(int(12 / DT)):  # the robot never gets armed
         op.tick(Observation(t_s=t, robot_mode="hold"))
         t += DT
     assert op.phase == "failed:wait_robot"
