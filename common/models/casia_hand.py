@@ -100,16 +100,16 @@ FINGER_LENGTHS_M = {
     "middle": (0.067, 0.042, 0.032),
     "ring": (0.063, 0.040, 0.031),
     "little": (0.050, 0.030, 0.027),
-    "thumb": (0.074, 0.053, 0.040),  # metacarpal, proximal, distal
+    "thumb": (0.079, 0.056, 0.043),  # metacarpal, proximal, distal
 }
 _FINGER_RADIUS_M = {"index": 0.0125, "middle": 0.0128, "ring": 0.0122, "little": 0.011,
                     "thumb": 0.0135}
 # Thumb CMC in the palm frame, rest direction of the metacarpal in the palm plane, and the
 # axis of the opposition rotation (palm frame). Chosen by a small search over CMC position
 # and thumb length for pad-to-pad pinches with every finger (see `opposition`).
-_THUMB_CMC_M = (0.055, 0.030, -0.010)
+_THUMB_CMC_M = (0.055, 0.052, -0.010)
 _THUMB_REST_ANGLE_RAD = math.radians(50.0)
-_THUMB_ROT_AXIS_PALM = (-1.0, 0.0, 0.0)
+_THUMB_ROT_AXIS_PALM = (-1.0, 0.2, 0.0)
 
 # Servo parameters per joint group: kp [N m/rad], kv [N m s/rad], torque limit [N m],
 # armature [kg m^2], damping [N m s/rad].

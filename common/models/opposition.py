@@ -30,13 +30,18 @@ def _coupling_matrix() -> np.ndarray:
     return C
 
 
-def solve_site_meeting(site_a: str, site_b: str, free_joints: tuple[str, ...],
+def solve_site_meeting(site_a: str, site_b: str | None, free_joints: tuple[str, ...],
                        q0_rad: np.ndarray | None = None, iterations: int = 300,
-                       face_weight: float = 0.0, model=None) -> PinchResult:
+                       face_weight: float = 0.0, model=None,
+                       target_body: str | None = None,
+                       target_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+                       ) -> PinchResult:
     """Bring `site_a` and `site_b` together by moving only `free_joints` (actuated names).
 
     Projected damped Gauss-Newton on the distance, joint limits as box bounds.
     `face_weight` > 0 also asks the two sites' z axes to point at each other (pads facing).
+    With `site_b=None`, the target is the point `target_offset_m` in the frame of the body
+    `target_body` (e.g. the side of a phalanx), which moves with the configuration.
     """
     import pinocchio as pin
 
@@ -52,7 +57,9 @@ def solve_site_meeting(site_a: str, site_b: str, free_joints: tuple[str, ...],
     qa = np.zeros(len(act)) if q0_rad is None else np.asarray(q0_rad, float)[
         [names.index(a) for a in act]]
     qa = np.clip(qa, lo, hi)
-    fa, fb = model.getFrameId(site_a), model.getFrameId(site_b)
+    fa = model.getFrameId(site_a)
+    fb = model.getFrameId(site_b if site_b is not None else target_body)
+    offset = np.asarray(target_offset_m, dtype=float)
     q_pin = np.zeros(model.nq)
     lam = 1e-4
     for _ in range(iterations):
@@ -61,9 +68,11 @@ def solve_site_meeting(site_a: str, site_b: str, free_joints: tuple[str, ...],
         pin.updateFramePlacements(model, data)
         Ja = pin.getFrameJacobian(model, data, fa, pin.LOCAL_WORLD_ALIGNED)
         Jb = pin.getFrameJacobian(model, data, fb, pin.LOCAL_WORLD_ALIGNED)
+        off_w = data.oMf[fb].rotation @ offset
+        Jb_lin = Jb[:3] - pin.skew(off_w) @ Jb[3:]  # velocity of the offset point
         # Pinocchio columns are in its own order: gather to contract order, then to actuated.
-        Jd = ((Ja[:3] - Jb[:3])[:, idx] @ C)[:, free]
-        r = data.oMf[fa].translation - data.oMf[fb].translation
+        Jd = ((Ja[:3] - Jb_lin)[:, idx] @ C)[:, free]
+        r = data.oMf[fa].translation - (data.oMf[fb].translation + off_w)
         rows, res = [Jd], [r]
         if face_weight > 0:
             za, zb = data.oMf[fa].rotation[:, 2], data.oMf[fb].rotation[:, 2]
@@ -78,7 +87,8 @@ def solve_site_meeting(site_a: str, site_b: str, free_joints: tuple[str, ...],
         qa[free] = np.clip(qa[free] + np.clip(dq, -0.1, 0.1), lo[free], hi[free])
     q_pin[idx] = C @ qa
     pin.framesForwardKinematics(model, data, q_pin)
-    dist = float(np.linalg.norm(data.oMf[fa].translation - data.oMf[fb].translation))
+    target = data.oMf[fb].translation + data.oMf[fb].rotation @ offset
+    dist = float(np.linalg.norm(data.oMf[fa].translation - target))
     return PinchResult(C @ qa, dist)
 
 

@@ -288,10 +288,10 @@ def scene_xml(objects: Iterable[str] | Mapping[str, tuple[float, float, float]] 
         assert root is not None
         root.set("pos", "0 0 0")
         root.set("quat", "0.5 -0.5 -0.5 -0.5")
-        ET.SubElement(world, "camera", name="palm_view", pos="0.0 -0.62 0.19",
+        ET.SubElement(world, "camera", name="palm_view", pos="0.02 -0.47 0.19",
                       xyaxes="1 0 0 0 0 1")
-        ET.SubElement(world, "camera", name="three_quarter", pos="0.36 -0.42 0.3",
-                      xyaxes="0.76 0.65 0 -0.12 0.14 0.98")
+        ET.SubElement(world, "camera", name="three_quarter", pos="0.27 -0.36 0.27",
+                      xyaxes="0.8 0.6 0 -0.105 0.14 0.985")
     else:
         for name, (x, y, yaw) in _placements(objects).items():
             world.append(build_object(name, x, y, yaw))

@@ -640,20 +640,20 @@
   </link>
   <link name="thumb_metacarpal">
     <inertial>
-      <origin xyz="0.037 0 0" rpy="0 -0 0" />
+      <origin xyz="0.0395 0 0" rpy="0 -0 0" />
       <mass value="0.08" />
-      <inertia ixx="9.144576e-06" iyy="4.10789546667e-05" izz="4.10789546667e-05" ixy="0" ixz="0" iyz="0" />
+      <inertia ixx="9.144576e-06" iyy="4.61789546667e-05" izz="4.61789546667e-05" ixy="0" ixz="0" iyz="0" />
     </inertial>
     <visual name="thumb_metacarpal_geom">
-      <origin xyz="0.037 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.0395 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.01512" length="0.10424" />
+        <cylinder radius="0.01512" length="0.10924" />
       </geometry>
     </visual>
     <collision name="thumb_metacarpal_geom">
-      <origin xyz="0.037 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.0395 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.01512" length="0.10424" />
+        <cylinder radius="0.01512" length="0.10924" />
       </geometry>
     </collision>
   </link>
@@ -672,62 +672,62 @@
   </link>
   <link name="thumb_proximal">
     <inertial>
-      <origin xyz="0.0265 0 0" rpy="0 -0 0" />
+      <origin xyz="0.028 0 0" rpy="0 -0 0" />
       <mass value="0.04" />
-      <inertia ixx="3.645e-06" iyy="1.11858333333e-05" izz="1.11858333333e-05" ixy="0" ixz="0" iyz="0" />
+      <inertia ixx="3.645e-06" iyy="1.22758333333e-05" izz="1.22758333333e-05" ixy="0" ixz="0" iyz="0" />
     </inertial>
     <visual name="thumb_proximal_geom">
-      <origin xyz="0.0265 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.028 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.0135" length="0.08" />
+        <cylinder radius="0.0135" length="0.083" />
       </geometry>
     </visual>
     <collision name="thumb_proximal_geom">
-      <origin xyz="0.0265 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.028 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.0135" length="0.08" />
+        <cylinder radius="0.0135" length="0.083" />
       </geometry>
     </collision>
   </link>
   <link name="thumb_distal">
     <inertial>
-      <origin xyz="0.02 0 0" rpy="0 -0 0" />
+      <origin xyz="0.0215 0 0" rpy="0 -0 0" />
       <mass value="0.025" />
-      <inertia ixx="2.1434878125e-06" iyy="4.40507723958e-06" izz="4.40507723958e-06" ixy="0" ixz="0" iyz="0" />
+      <inertia ixx="2.1434878125e-06" iyy="4.92382723958e-06" izz="4.92382723958e-06" ixy="0" ixz="0" iyz="0" />
     </inertial>
     <visual name="thumb_distal_geom">
-      <origin xyz="0.0134525 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.0149525 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.013095" length="0.053095" />
+        <cylinder radius="0.013095" length="0.056095" />
       </geometry>
     </visual>
     <collision name="thumb_distal_geom">
-      <origin xyz="0.0134525 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.0149525 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.013095" length="0.053095" />
+        <cylinder radius="0.013095" length="0.056095" />
       </geometry>
     </collision>
     <visual name="thumb_tip_pad">
-      <origin xyz="0.0232 0 -0.010595" rpy="0 -0 0" />
+      <origin xyz="0.02494 0 -0.010595" rpy="0 -0 0" />
       <geometry>
-        <box size="0.024 0.0196425 0.007" />
+        <box size="0.0258 0.0196425 0.007" />
       </geometry>
     </visual>
     <collision name="thumb_tip_pad">
-      <origin xyz="0.0232 0 -0.010595" rpy="0 -0 0" />
+      <origin xyz="0.02494 0 -0.010595" rpy="0 -0 0" />
       <geometry>
-        <box size="0.024 0.0196425 0.007" />
+        <box size="0.0258 0.0196425 0.007" />
       </geometry>
     </collision>
   </link>
   <link name="thumb_tip" />
   <joint name="thumb_tip_fixed" type="fixed">
-    <origin xyz="0.0232 0 -0.014095" rpy="0 -0 0" />
+    <origin xyz="0.02494 0 -0.014095" rpy="0 -0 0" />
     <parent link="thumb_distal" />
     <child link="thumb_tip" />
   </joint>
   <joint name="thumb_ip" type="revolute">
-    <origin xyz="0.053 0 0" rpy="0 -0 0" />
+    <origin xyz="0.056 0 0" rpy="0 -0 0" />
     <parent link="thumb_proximal" />
     <child link="thumb_distal" />
     <axis xyz="0 1 0" />
@@ -743,7 +743,7 @@
     <dynamics damping="0.05" friction="0" />
   </joint>
   <joint name="thumb_mcp_abd" type="revolute">
-    <origin xyz="0.074 0 0" rpy="0 -0 0" />
+    <origin xyz="0.079 0 0" rpy="0 -0 0" />
     <parent link="thumb_metacarpal" />
     <child link="thumb_mcp_link" />
     <axis xyz="0 0 1" />
@@ -759,10 +759,10 @@
     <dynamics damping="0.05" friction="0" />
   </joint>
   <joint name="thumb_cmc_rot" type="revolute">
-    <origin xyz="0.055 0.03 -0.01" rpy="-1.57079632679 -0 0.872664625997" />
+    <origin xyz="0.055 0.052 -0.01" rpy="-1.57079632679 -0 0.872664625997" />
     <parent link="palm" />
     <child link="thumb_base" />
-    <axis xyz="-0.642787609687 0 0.766044443119" />
+    <axis xyz="-0.480071433104 0 0.877229399369" />
     <limit lower="0" upper="1.75" effort="10" velocity="5" />
     <dynamics damping="0.05" friction="0" />
   </joint>

@@ -158,27 +158,27 @@
                               </body>
                             </body>
                           </body>
-                          <body name="thumb_base" pos="0.055 0.03 -0.01" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
+                          <body name="thumb_base" pos="0.055 0.052 -0.01" quat="0.640856382056 -0.640856382056 -0.29883623873 0.29883623873" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.015" diaginertia="3e-06 3e-06 3e-06" />
-                            <joint name="thumb_cmc_rot" type="hinge" axis="-0.642787609687 0 0.766044443119" range="0 1.75" armature="0.003" damping="0.05" />
+                            <joint name="thumb_cmc_rot" type="hinge" axis="-0.480071433104 0 0.877229399369" range="0 1.75" armature="0.003" damping="0.05" />
                             <body name="thumb_metacarpal" gravcomp="1">
-                              <inertial pos="0.037 0 0" mass="0.08" diaginertia="9.144576e-06 4.10789546667e-05 4.10789546667e-05" />
+                              <inertial pos="0.0395 0 0" mass="0.08" diaginertia="9.144576e-06 4.61789546667e-05 4.61789546667e-05" />
                               <joint name="thumb_cmc_flex" type="hinge" axis="0 1 0" range="-0.3 1.05" armature="0.003" damping="0.05" />
-                              <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.037" pos="0.037 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                              <body name="thumb_mcp_link" pos="0.074 0 0" gravcomp="1">
+                              <geom name="thumb_metacarpal_geom" type="capsule" size="0.01512 0.0395" pos="0.0395 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                              <body name="thumb_mcp_link" pos="0.079 0 0" gravcomp="1">
                                 <inertial pos="0 0 0" mass="0.01" diaginertia="2e-06 2e-06 2e-06" />
                                 <joint name="thumb_mcp_abd" type="hinge" axis="0 0 1" range="-0.35 0.35" armature="0.002" damping="0.05" />
                                 <geom name="thumb_mcp_knuckle" type="cylinder" size="0.0081 0.014175" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
                                 <body name="thumb_proximal" gravcomp="1">
-                                  <inertial pos="0.0265 0 0" mass="0.04" diaginertia="3.645e-06 1.11858333333e-05 1.11858333333e-05" />
+                                  <inertial pos="0.028 0 0" mass="0.04" diaginertia="3.645e-06 1.22758333333e-05 1.22758333333e-05" />
                                   <joint name="thumb_mcp_flex" type="hinge" axis="0 1 0" range="-0.2 1.1" armature="0.002" damping="0.05" />
-                                  <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.0265" pos="0.0265 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                  <body name="thumb_distal" pos="0.053 0 0" gravcomp="1">
-                                    <inertial pos="0.02 0 0" mass="0.025" diaginertia="2.1434878125e-06 4.40507723958e-06 4.40507723958e-06" />
+                                  <geom name="thumb_proximal_geom" type="capsule" size="0.0135 0.028" pos="0.028 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                                  <body name="thumb_distal" pos="0.056 0 0" gravcomp="1">
+                                    <inertial pos="0.0215 0 0" mass="0.025" diaginertia="2.1434878125e-06 4.92382723958e-06 4.92382723958e-06" />
                                     <joint name="thumb_ip" type="hinge" axis="0 1 0" range="-0.3 1.4" armature="0.0015" damping="0.05" />
-                                    <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0134525" pos="0.0134525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                    <geom name="thumb_tip_pad" type="box" size="0.012 0.00982125 0.0035" pos="0.0232 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
-                                    <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0232 0 -0.014095" />
+                                    <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0149525" pos="0.0149525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                                    <geom name="thumb_tip_pad" type="box" size="0.0129 0.00982125 0.0035" pos="0.02494 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                    <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.02494 0 -0.014095" />
                                   </body>
                                 </body>
                               </body>
