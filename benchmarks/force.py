@@ -278,6 +278,7 @@ def _measure(args: argparse.Namespace) -> dict:
             listener.join(1.0)
             chain.check_alive()
             raw_sub.undeclare()
+            stages = _stage_times(session)
         finally:
             session.close()
             bus.shutdown()
@@ -304,9 +305,42 @@ def _measure(args: argparse.Namespace) -> dict:
         "raw_hop_p50_ms": float(np.percentile(raw, 50)) if len(raw) else float("nan"),
         "raw_hop_p99_ms": float(np.percentile(raw, 99)) if len(raw) else float("nan"),
         "can_frames": int(frames_seen[0]),
+        "stage_p50_ms": stages,
         "goal_p99_ms": 1.0,
         "load_avg_1min": os.getloadavg()[0],
     }
+
+
+def _stage_times(session, wait_s: float = 1.5) -> dict[str, float]:
+    """p50 of each stage from the services' own metrics (windows of their last 4096 samples).
+
+    arrive_force_mapper: publish -> force_mapper handler (one hop + decode);
+    map: eq 9 + publish inside force_mapper; arrive_driver: publish -> driver handler;
+    command: limiter + frame encode + CAN send inside exoskeleton_driver.
+    """
+    from common.messages import Metrics
+
+    seen: dict[str, Metrics] = {}
+
+    def on_metrics(sample) -> None:
+        m = Metrics.decode(sample.payload.to_bytes())
+        seen[m.service] = m
+
+    sub = session.declare_subscriber("teleop/sim/metrics/*", on_metrics)
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline and len(seen) < 2:
+        time.sleep(0.05)
+    sub.undeclare()
+    fm = seen.get("force_mapper")
+    dr = seen.get("exoskeleton_driver")
+    out: dict[str, float] = {}
+    if fm is not None:
+        out["arrive_force_mapper"] = fm.latency_ms.get("robot/fingertip_force.age_p50", -1.0)
+        out["map"] = fm.latency_ms.get("map_p50", -1.0)
+    if dr is not None:
+        out["arrive_driver"] = dr.latency_ms.get("operator/feedback.age_p50", -1.0)
+        out["command"] = dr.latency_ms.get("command_p50", -1.0)
+    return out
 
 
 def _sleep_until(t_mono: float) -> None:
@@ -378,6 +412,7 @@ def format_table(r: dict) -> str:
         f"   max {r['max_ms']:.3f} ms",
         f"  {'raw zenoh hop (one way)':<28}{r['raw_hop_p50_ms']:>10.3f}"
         f"{r['raw_hop_p99_ms']:>10.3f}",
+        "  stage p50 [ms]: " + ", ".join(f"{k} {v:.3f}" for k, v in r["stage_p50_ms"].items()),
         f"  goal p99 <= {r['goal_p99_ms']} ms: "
         f"{'met' if r['p99_ms'] <= r['goal_p99_ms'] else 'NOT met'}"
         f"   (1-min load average {r['load_avg_1min']:.2f})",

@@ -200,14 +200,32 @@ class ExoDriver:
                 self._send(now)
             return self.state
 
-    def run(self, stop: threading.Event, poll_s: float = 0.002) -> None:
+    def next_deadline_s(self) -> float:
+        """Monotonic time [s] of the next keep-alive or watchdog expiry."""
+        with self._lock:
+            p = self.params
+            times = [self._start_s + p.heartbeat_timeout_s]
+            if self._last_send_s is not None:
+                times.append(self._last_send_s + self.command_period_s)
+            if self._last_heartbeat_s is not None:
+                times.append(self._last_heartbeat_s + p.heartbeat_timeout_s)
+            if self._last_feedback_s is not None:
+                times.append(self._last_feedback_s + p.feedback_timeout_s)
+            now = self._clock()
+            future = [t for t in times if t > now]
+            return min(future) if future else now + self.command_period_s
+
+    def run(self, stop: threading.Event, max_wait_s: float = 0.01) -> None:
         """IO loop: receive frames, run watchdogs, keep commands flowing until stop is set.
 
+        Sleeps in the bus until a frame arrives or the next deadline (no fixed polling, so
+        the thread rarely competes with the feedback callback for the interpreter).
         Sends one zero command on the way out so the device does not keep the last force.
         """
         try:
             while not stop.is_set():
-                msg = self.bus.recv(timeout=poll_s)
+                wait_s = min(max(self.next_deadline_s() - self._clock(), 0.0002), max_wait_s)
+                msg = self.bus.recv(timeout=wait_s)
                 now = self._clock()
                 if msg is not None:
                     self.handle_frame(msg, now)

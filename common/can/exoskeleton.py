@@ -89,6 +89,25 @@ class FrameIds:
     control: int
 
 
+_Layout = list[tuple[str, int, float, float, float]]
+
+
+def _linear_layout(message: cantools.database.Message, names: list[str]) -> _Layout | None:
+    """(name, shift, scale, min, max) per signal when every signal is a plain little-endian
+    unsigned field with offset 0 (then packing is a few shifts); None otherwise."""
+    layout: _Layout = []
+    for name in names:
+        sig = message.get_signal_by_name(name)
+        if (sig.byte_order != "little_endian" or sig.is_signed or sig.is_float
+                or sig.offset != 0 or sig.minimum is None or sig.maximum is None):
+            return None
+        if sig.maximum / sig.scale >= (1 << sig.length) or sig.minimum < 0:
+            return None
+        layout.append((name, sig.start, float(sig.scale), float(sig.minimum),
+                       float(sig.maximum)))
+    return layout
+
+
 class ExoCodec:
     """Encode/decode the exoskeleton's CAN frames as `exoskeleton.dbc` defines them."""
 
@@ -115,6 +134,7 @@ class ExoCodec:
         self.command_period_s = (self._cmd.cycle_time or 10) / 1000.0
         self._counter_modulo = 1 << self._cmd.get_signal_by_name("Cmd_Counter").length
         self._cmd_dict: dict[str, float | int] = dict.fromkeys(self._cmd_names, 0.0)
+        self._cmd_layout = _linear_layout(self._cmd, [*self._cmd_names, "Cmd_Counter"])
         self._decoders = {
             self.ids.force_cmd: self._decode_force_command,
             self.ids.status: self._decode_status,
@@ -135,11 +155,22 @@ class ExoCodec:
         Raises:
             CodecError: a value outside the frame's range; clamp with the driver's limiter first.
         """
-        d = self._cmd_dict
-        for name, value in zip(self._cmd_names, force_n, strict=True):
-            d[name] = float(value)
-        d["Cmd_Counter"] = counter % self._counter_modulo
-        return self._frame(self._cmd, d)
+        values = [*np.asarray(force_n, dtype=float).tolist(), counter % self._counter_modulo]
+        if self._cmd_layout is None:  # a DBC layout the fast path does not cover
+            d = self._cmd_dict
+            d.update(zip([*self._cmd_names, "Cmd_Counter"], values, strict=True))
+            return self._frame(self._cmd, d)
+        if len(values) != len(self._cmd_layout):
+            raise CodecError(f"EXO_FORCE_CMD needs {len(self._cmd_names)} forces")
+        word = 0
+        for (name, shift, scale, lo, hi), value in zip(self._cmd_layout, values, strict=True):
+            if not lo <= value <= hi:  # also catches NaN
+                raise CodecError(f"cannot encode EXO_FORCE_CMD: {name} = {value} outside "
+                                 f"[{lo}, {hi}] (the DBC's range)")
+            word |= round(value / scale) << shift  # round() as cantools does
+        return can.Message(arbitration_id=self._cmd.frame_id,
+                           data=word.to_bytes(self._cmd.length, "little"),
+                           is_extended_id=False, is_fd=False)
 
     def encode_status(
         self,

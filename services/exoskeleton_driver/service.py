@@ -44,11 +44,13 @@ class ExoskeletonDriverService(Service):
         self.node.control("clear_fault", self._clear_fault)
 
     def _on_feedback(self, msg: FingertipFeedback) -> None:
+        t0 = time.perf_counter()
         try:
             self.driver.set_target(msg.forces_n)
         except ValueError:
             self.node.metrics.inc("operator/feedback.rejected.driver")
             return
+        self.node.metrics.observe_ms("command", (time.perf_counter() - t0) * 1e3)
         if msg.src_t_ns:
             self.node.metrics.observe_ms("src_to_can", (time.time_ns() - msg.src_t_ns) * 1e-6)
 

@@ -40,6 +40,7 @@ class ForceMapperService(Service):
         self.node.subscriber("robot/fingertip_force", FingertipForce, self._on_force)
 
     def _on_force(self, msg: FingertipForce) -> None:
+        t0 = time.perf_counter()
         forces_n = msg.forces_n.reshape(len(FINGERTIPS), 3)
         try:
             out_n = self.mapper.update(forces_n, time.monotonic())
@@ -49,6 +50,7 @@ class ForceMapperService(Service):
         self._feedback.forces_n[:] = out_n
         self.pub.put(self._feedback, msg.src_t_ns)
         self._stale_zero_sent = False
+        self.node.metrics.observe_ms("map", (time.perf_counter() - t0) * 1e3)
 
     def tick(self, now_s: float) -> None:
         if not self._stale_zero_sent and self.mapper.is_stale(now_s):

@@ -73,3 +73,20 @@ def test_unknown_id_is_ignored_and_short_payload_is_an_error():
     assert CODEC.decode(can.Message(arbitration_id=0x7FF, data=b"\x00")) is None
     with pytest.raises(CodecError):
         CODEC.decode(can.Message(arbitration_id=CODEC.ids.status, data=b"\x01"))
+
+
+def test_fast_packing_matches_cantools_bit_for_bit():
+    rng = np.random.default_rng(0)
+    names = [f"{t}_Force_Cmd" for t in ("Thumb", "Index", "Middle", "Ring", "Little")]
+    cmd = DB.get_message_by_name("EXO_FORCE_CMD")
+    for i in range(2000):
+        force = rng.uniform(0.0, 6.5, 5)
+        if i % 2:
+            force = np.clip(np.round(force / 0.002) * 0.002 + 0.001, 0, 6.5)  # half quanta
+        expected = cmd.encode({**dict(zip(names, force, strict=True)), "Cmd_Counter": i % 16})
+        assert bytes(CODEC.encode_force_command(force, i).data) == expected
+
+
+def test_nan_force_cannot_be_encoded():
+    with pytest.raises(CodecError):
+        CODEC.encode_force_command(np.array([np.nan, 0, 0, 0, 0]), 0)

@@ -89,7 +89,7 @@ def test_silent_device_drives_zero_force_and_fault_within_heartbeat_timeout(rig)
     t_silent = rig.t
     timeout = rig.driver.params.heartbeat_timeout_s
     period = CODEC.heartbeat_period_s
-    rig.advance(0.1, feedback_n=np.full(5, 1.2))
+    rig.advance(timeout + 0.05, feedback_n=np.full(5, 1.2))
     assert rig.driver.state is DriverState.DEVICE_SILENT
     # the last heartbeat came at most one period before silence: fault by timeout + period
     late = [c for t, c in rig.commands if t > t_silent + timeout + period + 0.002]
@@ -99,7 +99,7 @@ def test_silent_device_drives_zero_force_and_fault_within_heartbeat_timeout(rig)
 def test_device_recovers_with_ramp_after_silence(rig):
     rig.advance(0.05, feedback_n=np.full(5, 1.2))
     rig.device.set_silent(True)
-    rig.advance(0.1, feedback_n=np.full(5, 1.2))
+    rig.advance(0.2, feedback_n=np.full(5, 1.2))
     rig.device.set_silent(False)
     n0 = len(rig.commands)
     rig.advance(0.03, feedback_n=np.full(5, 1.2))
