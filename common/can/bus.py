@@ -46,8 +46,8 @@ def open_bus(interface: str, channel: str | None = None, bitrate: int | None = N
         hint = {
             "udp_multicast": "the host needs a multicast route: run inside a network namespace "
             "whose loopback routes 224.0.0.0/4 (see common/can/netns.py)",
-            "socketcan": f"bring the interface up first: ip link set {channel} up type can "
-            "bitrate 1000000",
+            "socketcan": "needs SocketCAN in the kernel (modprobe can_raw) and the interface "
+            f"up: ip link set {channel} up type can bitrate 1000000",
             "virtual": "virtual buses only connect threads of one process",
         }[interface]
         raise can.CanInitializationError(

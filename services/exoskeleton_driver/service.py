@@ -27,6 +27,8 @@ class ExoskeletonDriverService(Service):
         cfg = self.config
         self.device: SimExoskeleton | None = None
         self._buses = []
+        self._stop = threading.Event()
+        self._io: threading.Thread | None = None
         if cfg.simulate_device:
             device_bus = open_bus(cfg.can_interface, cfg.can_channel, cfg.can_bitrate)
             self._buses.append(device_bus)
@@ -36,7 +38,6 @@ class ExoskeletonDriverService(Service):
         self._buses.append(bus)
         self.driver = ExoDriver(bus, cfg.driver)
         self.driver.on_state_change = self._on_state_change
-        self._stop = threading.Event()
         self._io = threading.Thread(target=self.driver.run, args=(self._stop,),
                                     name="exo-can-io", daemon=True)
         self._io.start()
@@ -80,7 +81,8 @@ class ExoskeletonDriverService(Service):
 
     def teardown(self) -> None:
         self._stop.set()
-        self._io.join(timeout=1.0)  # run() sends a last zero command on the way out
+        if self._io is not None:
+            self._io.join(timeout=1.0)  # run() sends a last zero command on the way out
         if self.device is not None:
             self.device.stop()
         for bus in self._buses:
