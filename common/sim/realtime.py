@@ -42,7 +42,7 @@ class RealTimePacer:
 
     def due(self, now_s: float) -> int:
         """Steps to run now (0 … max_catch_up_steps)."""
-        target = int((now_s - self._t0_s) / self.timestep_s)
+        target = int((now_s - self._t0_s) / self.timestep_s + 1e-6)  # 0.102/0.002 = 50.99…
         n = target - self._owed
         if n <= 0:
             return 0
