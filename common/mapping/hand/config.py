@@ -121,7 +121,9 @@ class WeightsConfig(_Strict):
     mu1: float = 45.0  # eq 3
     mu2: float = 50.0
     mu3: float = 25.0
-    mu4: float = 10.0  # eq 3: every vector above its threshold (and wrist -> tip)
+    mu4: float = 10.0  # eq 3: every vector above its threshold
+    # Wrist -> tip vectors take the d > eps branch of eq 3; None: mu4, the paper's weight.
+    mu_wrist: float | None = None
     lambda1: float = 0.1  # eq 4: thumb far from the finger
     lambda2: float = 0.05
     lambda3: float = 0.01  # eq 4: thumb within eps1 of the finger (precision grasp)

@@ -37,13 +37,23 @@ class QualityEvaluator:
         self._joint_target = np.stack([jm.robot_from_human(q)[self._term]
                                        for q in motion.q20_rad])
         self.collisions = collision_checker_for(cfg, self.joint_names) if with_collisions else None
+        # Fingers the human thumb pinches in each frame (tips within the S1 projection
+        # distance): there thumb-finger contact is the pinch itself.
+        enter = cfg.weights.s1.enter_m
+        others = [f for f in self._fingers if f != "thumb"]
+        tkp = cfg.fingertips["thumb"].keypoint
+        self._pinching = [
+            tuple(f for f in others
+                  if np.linalg.norm(k[tkp] - k[cfg.fingertips[f].keypoint]) < enter)
+            for k in kp]
 
     def evaluate(self, q_rad: np.ndarray) -> dict[str, float | int | None]:
         """Metrics of a trajectory ``q_rad`` (N, n_joints) [rad], one row per motion frame.
 
         Keys (units in the name): tip_err_mm_mean / _p95 (robot wrist->tip vs alpha x human),
         pinch_gap_mm_max / _mean (thumb pad to the pinched finger's pad on pinch hold frames),
-        self_collision_frames / _contacts, pad_contact_frames, joint_err_rad_mean (the eq 1
+        self_collision_frames / _contacts (see ``self_collision``), pad_contact_frames (thumb
+        touching a finger the human pinches), joint_err_rad_mean (the eq 1
         joint-term joints vs their human targets), power_joint_err_rad_mean (on power-grasp
         hold frames), jitter_rad_mean (mean |q[t+1] - 2 q[t] + q[t-1]|), step_rad_max.
         """
@@ -68,7 +78,8 @@ class QualityEvaluator:
         out["pinch_gap_mm_max"] = float(gaps_mm.max()) if len(gaps) else None
         out["pinch_gap_mm_mean"] = float(gaps_mm.mean()) if len(gaps) else None
         if self.collisions is not None:
-            counts = [self.collisions.count(qi) for qi in q]
+            counts = [self.collisions.count(qi, p) for qi, p in zip(q, self._pinching,
+                                                                     strict=True)]
             out["self_collision_frames"] = int(sum(c.self_collisions > 0 for c in counts))
             out["self_collision_contacts"] = int(sum(c.self_collisions for c in counts))
             out["pad_contact_frames"] = int(sum(c.pad_contacts > 0 for c in counts))

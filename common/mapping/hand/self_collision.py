@@ -1,7 +1,9 @@
 """Self-collision of a robot hand pose: MuJoCo contacts between the hand's own geoms.
 
-A thumb pad touching a finger pad is the pinch the mapping aims for, so those contacts are
-reported apart (``pad_contacts``); every other penetrating contact is a self-collision.
+A pinch is a contact the operator makes on purpose: the thumb's distal segment (the body of
+its pad geom) touching the distal segment of a finger the human thumb is pinching. Those
+contacts are reported apart (``pad_contacts``); every other penetrating contact between two
+hand bodies is a self-collision.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ class ContactCount:
     """Contacts of one pose."""
 
     self_collisions: int
-    pad_contacts: int
+    pad_contacts: int  # thumb distal on a pinched finger's distal
     pairs: tuple[tuple[str, str], ...]  # geom names of the self-collisions
 
 
@@ -36,7 +38,7 @@ class SelfCollisionChecker:
                 0, and bodies they alone would move form one rigid group: contacts inside a
                 group (e.g. the locked wrist against its mount) are not the mapper's doing and
                 are skipped.
-            pad_geoms: finger -> fingertip pad geom name.
+            pad_geoms: finger -> fingertip pad geom name (its body is the distal segment).
 
         Raises:
             MappingConfigError: a joint or pad geom missing from the model.
@@ -68,12 +70,20 @@ class SelfCollisionChecker:
                     f"robot.pad_geoms.{finger}: no geom {name!r}; geoms: "
                     f"{[model.geom(i).name for i in range(model.ngeom)]}")
             ids[finger] = gid
-        thumb = ids.pop("thumb", None)
-        self._pinch_pairs = (
-            {frozenset((thumb, g)) for g in ids.values()} if thumb is not None else set())
+        body = {f: int(model.geom_bodyid[g]) for f, g in ids.items()}
+        thumb = body.pop("thumb", None)
+        self._pinch_pair = (
+            {f: frozenset((thumb, b)) for f, b in body.items()} if thumb is not None else {})
+        self.fingers = list(self._pinch_pair)
 
-    def count(self, q_rad: np.ndarray) -> ContactCount:
-        """Contacts at joint values ``q_rad`` (order of ``joint_names``) [rad]."""
+    def count(self, q_rad: np.ndarray, pinching: tuple[str, ...] = ()) -> ContactCount:
+        """Contacts at joint values ``q_rad`` (order of ``joint_names``) [rad].
+
+        Args:
+            pinching: fingers the human thumb is pinching in this frame; the thumb's distal
+                segment touching theirs is counted as a pad contact, not a self-collision.
+        """
+        allowed = {self._pinch_pair[f] for f in pinching if f in self._pinch_pair}
         d = self.data
         d.qpos[:] = 0.0
         d.qpos[self._qpos_index] = q_rad
@@ -86,7 +96,9 @@ class SelfCollisionChecker:
                 continue  # within margin, not touching
             if self._geom_group[c.geom1] == self._geom_group[c.geom2]:
                 continue  # rigidly joined while the mapper's joints move
-            if frozenset((c.geom1, c.geom2)) in self._pinch_pairs:
+            bodies = frozenset((int(self.model.geom_bodyid[c.geom1]),
+                                int(self.model.geom_bodyid[c.geom2])))
+            if bodies in allowed:
                 n_pad += 1
                 continue
             n_self += 1

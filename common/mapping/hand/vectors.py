@@ -96,8 +96,9 @@ class VectorTargets:
         self.alpha = w.alpha
         self.R_robot_human = cfg.human_to_robot_rotation
         self.eta_m = np.choose(kind, [w.eta1_m, w.eta2_m, w.eta3_m, 0.0])
-        self.mu_projected = np.choose(kind, [w.mu1, w.mu2, w.mu3, w.mu4])
-        self.mu_far = w.mu4
+        mu_wrist = w.mu4 if w.mu_wrist is None else w.mu_wrist
+        self.mu_projected = np.choose(kind, [w.mu1, w.mu2, w.mu3, mu_wrist])
+        self.mu_far = np.where(kind == W, mu_wrist, w.mu4)
         inf = np.inf
         self.enter_m = np.choose(kind, [w.s1.enter_m, w.s2.enter_m, w.s3.enter_m, -inf])
         self.exit_m = np.choose(kind, [w.s1.exit_m, w.s2.exit_m, w.s3.exit_m, -inf])
