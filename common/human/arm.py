@@ -40,7 +40,9 @@ from common.rotations import (
     quat_conjugate,
     quat_from_axis_angle,
     quat_from_matrix,
+    quat_left_matrix,
     quat_multiply,
+    quat_right_matrix,
     quat_rotate,
 )
 
@@ -134,7 +136,15 @@ def hand_position_m(
     """
     q = np.asarray(link_quats, dtype=float)
     p_s = np.asarray(shape.shoulder_pos_m if shoulder_pos_m is None else shoulder_pos_m, float)
-    return p_s + quat_rotate(q, shape.link_vectors_m()).sum(axis=-2)
+    # Every v_0 is (0, 0, −L): Q * v_0 = −L · (third column of Q's rotation matrix), which
+    # is eq 6 written out (no quaternion temporaries on this per-frame path).
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    lengths = np.array([shape.upper_arm_m, shape.forearm_m, shape.hand_m])
+    out = np.empty(q.shape[:-2] + (3,))
+    out[..., 0] = -(lengths * 2.0 * (x * z + w * y)).sum(axis=-1)
+    out[..., 1] = -(lengths * 2.0 * (y * z - w * x)).sum(axis=-1)
+    out[..., 2] = -(lengths * (1.0 - 2.0 * (x * x + y * y))).sum(axis=-1)
+    return p_s + out
 
 
 @dataclass
@@ -187,6 +197,13 @@ class ImuCalibration:
     mount_quats: np.ndarray
     q_body_from_world: np.ndarray
 
+    def __post_init__(self) -> None:
+        # q_BL = q_BW ⊗ q_WS ⊗ q_LS⁻¹ is linear in q_WS: one (3, 4, 4) matrix per link.
+        M = quat_left_matrix(self.q_body_from_world) @ quat_right_matrix(
+            quat_conjugate(self.mount_quats)
+        )
+        object.__setattr__(self, "_link_from_imu", M)
+
     @classmethod
     def from_calibration_pose(
         cls, imu_quats: np.ndarray, q_body_from_world: np.ndarray = QUAT_IDENTITY
@@ -208,9 +225,7 @@ class ImuCalibration:
     def link_quats(self, imu_quats: np.ndarray) -> np.ndarray:
         """Calibrated link quaternions q_BL ``(..., 3, 4)`` from IMU readings q_WS."""
         q = np.asarray(imu_quats, dtype=float)
-        return quat_multiply(
-            quat_multiply(self.q_body_from_world, q), quat_conjugate(self.mount_quats)
-        )
+        return (self._link_from_imu @ q[..., None])[..., 0]
 
     def to_dict(self) -> dict:
         """Lists of floats, TOML/JSON friendly."""

@@ -30,9 +30,11 @@ from common.human.arm import HAND_FRAME_IN_PALM_QUAT
 from common.rotations import (
     check_unit_quat,
     quat_conjugate,
+    quat_left_matrix,
     quat_multiply,
     quat_normalize,
-    quat_rotate,
+    quat_right_matrix,
+    quat_to_matrix,
 )
 
 __all__ = ["MotionMap", "MotionParams"]
@@ -74,7 +76,9 @@ class MotionMap:
         self._q_br = quat_normalize(np.asarray(self.params.q_base_from_body, float))
         self._human_pos0 = np.zeros(3)
         self._robot_pos0 = np.zeros(3)
+        self._R_br = quat_to_matrix(self._q_br)
         self._q_const = np.array([1.0, 0.0, 0.0, 0.0])  # C of the module docstring
+        self._quat_map = np.eye(4)  # q ↦ q_BR ⊗ q ⊗ C as one 4×4 matrix
         self.indexed = False
 
     def reindex(
@@ -99,6 +103,7 @@ class MotionMap:
             )
         else:
             self._q_const[:] = HAND_FRAME_IN_PALM_QUAT
+        self._quat_map[:] = quat_left_matrix(self._q_br) @ quat_right_matrix(self._q_const)
         self.indexed = True
 
     def target(
@@ -111,7 +116,7 @@ class MotionMap:
         """
         if not self.indexed:
             raise RuntimeError("MotionMap.target before reindex(): engage the clutch first")
-        delta_base = quat_rotate(self._q_br, np.asarray(human_pos_m, float) - self._human_pos0)
+        delta_base = self._R_br @ (np.asarray(human_pos_m, float) - self._human_pos0)
         pos = self._robot_pos0 + self._rho * delta_base
-        quat = quat_multiply(quat_multiply(self._q_br, human_quat), self._q_const)
+        quat = self._quat_map @ np.asarray(human_quat, float)
         return pos, quat / np.linalg.norm(quat)
