@@ -62,21 +62,25 @@ def fingertip_magnitude_n(
     f = np.asarray(force_n, dtype=float)
     if out is None:
         out = np.empty(N_TIPS)
-    if not np.all(np.isfinite(f)):
+    # One reduction instead of isfinite + all: NaN/Inf propagate into the sum (this runs at
+    # the sensor rate, where each numpy call on 15 numbers costs microseconds). Values so
+    # large that the sum overflows are rejected too.
+    if not math.isfinite(float(f.sum())):
         raise ForceInputError(
             f"fingertip force contains NaN/Inf: {f.tolist()}; drop the sample upstream"
         )
     if f.shape == (N_TIPS,):
         if normal is not None:
             raise ForceInputError("a normal component needs (5, 3) force vectors, not magnitudes")
-        if np.any(f < 0.0):
+        if f.min() < 0.0:
             raise ForceInputError(f"fingertip force magnitudes must be >= 0 N, got {f.tolist()}")
         out[:] = f
         return out
     if f.shape != (N_TIPS, 3):
         raise ForceInputError(f"fingertip force must have shape (5,) or (5, 3), got {f.shape}")
     if normal is None:
-        np.sqrt(np.einsum("ij,ij->i", f, f), out=out)
+        np.einsum("ij,ij->i", f, f, out=out)
+        np.sqrt(out, out=out)
         return out
     n = np.asarray(normal, dtype=float)
     if n.shape != (N_TIPS, 3) or not np.all(np.isfinite(n)):
@@ -98,19 +102,26 @@ def force_law_n(
         ForceInputError: a NaN/Inf or negative magnitude (it must never reach the device).
     """
     f = np.asarray(force_robot_n, dtype=float)
-    if not np.all(np.isfinite(f)):
+    if not math.isfinite(float(f.sum())):
         raise ForceInputError(f"robot force contains NaN/Inf: {f.tolist()}")
-    if np.any(f < 0.0):
+    if f.size and f.min() < 0.0:
         raise ForceInputError(
             f"robot force magnitudes must be >= 0 N, got {f.tolist()}; pass |F| per tip"
         )
     if out is None:
         out = np.empty_like(f)
+    return _law_into(f, params, out)
+
+
+def _law_into(f: np.ndarray, params: ForceLawParams, out: np.ndarray) -> np.ndarray:
+    # sigma * (xi - exp(tau f)) = -sigma * exp(tau f) + sigma * xi, then the clamp
+    # (minimum/maximum: np.clip costs twice as much on 5 numbers).
     np.multiply(f, params.tau_per_n, out=out)
     np.exp(out, out=out)
-    np.subtract(params.xi, out, out=out)
-    out *= params.sigma_n
-    np.clip(out, 0.0, params.force_max_n, out=out)
+    out *= -params.sigma_n
+    out += params.sigma_n * params.xi
+    np.minimum(out, params.force_max_n, out=out)
+    np.maximum(out, 0.0, out=out)
     return out
 
 
@@ -165,8 +176,8 @@ class ForceMapper:
             raise ForceInputError(
                 "use_normal_component is set but the sample carries no contact normals"
             )
-        fingertip_magnitude_n(force_n, normal_used, out=self._mag_n)
-        force_law_n(self._mag_n, self.params, out=self._law_n)
+        fingertip_magnitude_n(force_n, normal_used, out=self._mag_n)  # validates
+        _law_into(self._mag_n, self.params, self._law_n)
         fresh = self._last_t_s is not None and (t_s - self._last_t_s) <= self.params.stale_timeout_s
         if self._omega_rad_s is None or not fresh:
             # A stale or first sample restarts the filter at the input: no ramp from old state.

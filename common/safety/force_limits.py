@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -41,11 +43,16 @@ class ForceLimiter:
         """
         g = self._goal_n
         g[:] = goal_n
-        g[~np.isfinite(g)] = 0.0
-        np.clip(g, 0.0, self.limit_n, out=g)
+        if not math.isfinite(float(g.sum())):  # rare: find and zero the bad tips
+            g[~np.isfinite(g)] = 0.0
+        np.minimum(g, self.limit_n, out=g)
+        np.maximum(g, 0.0, out=g)
         max_step_n = self.max_rate_n_per_s * max(float(dt_s), 0.0)
         np.subtract(g, self._out_n, out=self._step_n)
-        np.clip(self._step_n, -max_step_n, max_step_n, out=self._step_n)
+        np.minimum(self._step_n, max_step_n, out=self._step_n)
+        np.maximum(self._step_n, -max_step_n, out=self._step_n)
         self._out_n += self._step_n
-        np.clip(self._out_n, 0.0, self.limit_n, out=self._out_n)
+        # a step toward a goal inside [0, limit] stays inside, up to rounding: clamp the ulp
+        np.minimum(self._out_n, self.limit_n, out=self._out_n)
+        np.maximum(self._out_n, 0.0, out=self._out_n)
         return self._out_n
