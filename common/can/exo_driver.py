@@ -279,7 +279,13 @@ class ExoDriver:
         dt_s = 0.0 if self._last_send_s is None else now - self._last_send_s
         goal = self._target_n if self.state is DriverState.ACTIVE else self._zero_n
         cmd = self._limiter.step(goal, dt_s)
-        self._bus_send(self.codec.encode_force_command(cmd, self._counter))
+        try:
+            frame = self.codec.encode_force_command(cmd, self._counter)
+        except CodecError:  # cannot happen after the limiter; if it does, zero is the answer
+            log.exception("force command %s not encodable; sending zero", cmd)
+            self._limiter.reset()
+            frame = self.codec.encode_force_command(self._zero_n, self._counter)
+        self._bus_send(frame)
         self._counter = (self._counter + 1) % self.codec.counter_modulo
         self._last_send_s = now
         return cmd
