@@ -92,6 +92,9 @@ class OptimizingMapper(HandMapper):
         opt.set_maxtime(s.max_time_s)
         self._opt = opt
         self.last_cost = np.nan
+        # One evaluation now, so the first frame does not pay first-call costs in its budget.
+        self._evaluate(self._u_prev)
+        self._cache_valid = False
 
     def reset(self) -> None:
         super().reset()
