@@ -10,7 +10,8 @@ Public API (stable; add, don't rename):
   `load_hand_mujoco()`, `load_scene_mujoco(objects=...)`;
 - index maps (Pinocchio/MuJoCo order joints depth first, not in wire order):
   `pin_q_index`, `mj_qpos_index`, `mj_dof_index`, `mj_actuator_index`, `coupled_q`;
-- files: `generate_assets()`, `export_hand_urdf(path)`, `ROBOT_MJCF`, `HAND_MJCF`, `HAND_URDF`.
+- files: `generate_assets()`, `export_hand_urdf(path)`, `ROBOT_MJCF`, `HAND_MJCF`, `HAND_URDF`,
+  `HAND_FINGERS_URDF`.
 """
 
 from common.models.robot import (
@@ -19,6 +20,7 @@ from common.models.robot import (
     COUPLED_JOINTS,
     DIP_PIP_COUPLING,
     HAND_ACTUATOR_NAMES,
+    HAND_FINGERS_URDF,
     HAND_JOINT_NAMES,
     HAND_MAPPER_JOINT_NAMES,
     HAND_MJCF,
@@ -49,7 +51,8 @@ from common.models.robot import (
 
 __all__ = [
     "ARM_ACTUATOR_NAMES", "ARM_JOINT_NAMES", "COUPLED_JOINTS", "DIP_PIP_COUPLING",
-    "HAND_ACTUATOR_NAMES", "HAND_JOINT_NAMES", "HAND_MAPPER_JOINT_NAMES", "HAND_MJCF",
+    "HAND_ACTUATOR_NAMES", "HAND_FINGERS_URDF", "HAND_JOINT_NAMES", "HAND_MAPPER_JOINT_NAMES",
+    "HAND_MJCF",
     "HAND_MOUNT_QUAT_FLANGE", "HAND_SITE_NAMES", "HAND_URDF", "ROBOT_ACTUATOR_NAMES",
     "ROBOT_JOINT_NAMES", "ROBOT_MJCF", "ROBOT_SITE_NAMES", "SLAVE_ARM_JOINT_NAMES",
     "TIP_SITE_NAMES", "coupled_q", "export_hand_urdf", "generate_assets", "joint_limits_rad",

@@ -3,7 +3,8 @@
 `generate_assets()` writes, from the Python generators in `casia_hand` and `iiwa14`:
 - `assets/iiwa14_casia.xml`: iiwa 14 + CASIA-like hand (32 joints, 28 actuators);
 - `assets/casia_hand.xml`: the hand alone, rooted at `hand_base` (25 joints, 21 actuators);
-- `assets/casia_hand.urdf`: the hand for URDF readers (DIP joints as `<mimic>` of PIP).
+- `assets/casia_hand.urdf`: the hand for URDF readers (DIP joints as `<mimic>` of PIP);
+- `assets/casia_hand_fingers.urdf`: the same without the wrist (root link `palm`, 23 joints).
 The MJCF files have no root-body pose and no `<include>` (Pinocchio's MJCF parser ignores the
 first and cannot follow the second), so `pin.buildModelFromMJCF` and `mujoco.MjModel` read the
 same kinematics; `tests/unit/test_models.py` checks they agree to 1e-9 m.
@@ -29,6 +30,7 @@ ASSETS_DIR = Path(__file__).resolve().parent / "assets"
 ROBOT_MJCF = ASSETS_DIR / "iiwa14_casia.xml"
 HAND_MJCF = ASSETS_DIR / "casia_hand.xml"
 HAND_URDF = ASSETS_DIR / "casia_hand.urdf"
+HAND_FINGERS_URDF = ASSETS_DIR / "casia_hand_fingers.urdf"  # root link `palm`, no wrist
 
 # The hand's x axis (toward the fingers) along the flange z axis, the back of the hand toward
 # flange -x: a -90 deg turn about the flange y axis. At the arm's zero pose the fingers point
@@ -154,16 +156,23 @@ def hand_mjcf_text() -> str:
                           _hand_actuators())
 
 
-def hand_urdf_text() -> str:
+def hand_urdf_text(include_wrist: bool = True) -> str:
+    """URDF of the hand; without the wrist the root link is `palm` (23 joints)."""
     mimic = {f: (leader, DIP_PIP_COUPLING) for f, leader in COUPLED_JOINTS.items()}
-    return tree_to_urdf(casia_hand.build_hand(), "casia_hand", mimic=mimic)
+    root = casia_hand.build_hand()
+    if include_wrist:
+        return tree_to_urdf(root, "casia_hand", mimic=mimic)
+    return tree_to_urdf(root.find("palm"), "casia_hand_fingers", mimic=mimic)
 
 
-def export_hand_urdf(path: str | Path) -> Path:
-    """Write the hand URDF (root link `hand_mount`; sites as fixed links) to `path`."""
+def export_hand_urdf(path: str | Path, include_wrist: bool = True) -> Path:
+    """Write the hand URDF to `path`: root link `hand_mount` with all 25 joints, or with
+    `include_wrist=False` root link `palm` with the 23 finger/palm joints (what retargeting
+    libraries expect: the wrist pose is the arm's business). Sites become fixed links; the
+    DIPs are `<mimic>` joints of the PIPs (multiplier DIP_PIP_COUPLING)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(hand_urdf_text())
+    path.write_text(hand_urdf_text(include_wrist))
     return path
 
 
@@ -172,7 +181,8 @@ def generate_assets(out_dir: str | Path = ASSETS_DIR) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = {ROBOT_MJCF.name: robot_mjcf_text(), HAND_MJCF.name: hand_mjcf_text(),
-             HAND_URDF.name: hand_urdf_text()}
+             HAND_URDF.name: hand_urdf_text(),
+             HAND_FINGERS_URDF.name: hand_urdf_text(include_wrist=False)}
     paths = []
     for name, text in files.items():
         p = out / name
@@ -185,7 +195,9 @@ def assets_are_current() -> bool:
     """True when the committed files equal what the generators produce now."""
     return (ROBOT_MJCF.exists() and ROBOT_MJCF.read_text() == robot_mjcf_text()
             and HAND_MJCF.exists() and HAND_MJCF.read_text() == hand_mjcf_text()
-            and HAND_URDF.exists() and HAND_URDF.read_text() == hand_urdf_text())
+            and HAND_URDF.exists() and HAND_URDF.read_text() == hand_urdf_text()
+            and HAND_FINGERS_URDF.exists()
+            and HAND_FINGERS_URDF.read_text() == hand_urdf_text(include_wrist=False))
 
 
 def _require(path: Path) -> Path:

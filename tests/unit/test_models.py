@@ -325,3 +325,60 @@ def test_index_maps_reject_unknown_names_with_the_valid_ones():
     mm = models.load_robot_mujoco()
     with pytest.raises(KeyError, match="iiwa_joint_1"):
         models.mj_qpos_index(mm, ["nope"])
+
+
+def test_power_grasp_holds_a_cylinder_when_its_support_drops_away():
+    """Collision geometry fit for grasping: fingers and thumb wrap a 0.25 kg, 0.06 m cylinder
+    lying across the palm; the pedestal under it then moves away and the hand holds it."""
+    from common.models.poses import hand_pose
+
+    r, x = 0.03, 0.16
+    z = -0.021 - 0.003 - r  # just under the palm surface
+    xml = robot.HAND_MJCF.read_text().replace("</worldbody>", f"""
+      <body name="pedestal" mocap="true" pos="{x} 0 {z - r - 0.01}">
+        <geom type="box" size="0.008 0.03 0.01"/></body>
+      <body name="bar" pos="{x} 0 {z}"><freejoint/>
+        <geom name="bar_geom" type="cylinder" size="{r} 0.09" quat="0.7071068 0.7071068 0 0"
+              mass="0.25" condim="4"/></body></worldbody>""")
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    act = models.mj_actuator_index(m, models.HAND_ACTUATOR_NAMES)
+    q = hand_pose("power")
+    target = np.array([q[models.HAND_JOINT_NAMES.index(n)] for n in models.HAND_ACTUATOR_NAMES])
+    n = int(1.0 / m.opt.timestep)
+    for k in range(n):  # close over 0.5 s
+        d.ctrl[act] = target * min(1.0, 2.0 * k / n)
+        mujoco.mj_step(m, d)
+    z_closed = d.body("bar").xpos[2]
+    for _ in range(n):  # pedestal drops 0.1 m in 1 s, then 1 s more
+        d.mocap_pos[0, 2] -= 0.1 / n
+        mujoco.mj_step(m, d)
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    assert z_closed - d.body("bar").xpos[2] < 0.03
+    forces = fingertip_forces_world_n(m, d)
+    assert np.linalg.norm(forces, axis=1).max() > 1.0  # held by the fingertips (and palm)
+
+
+def test_hand_urdf_without_wrist_matches_the_palm_relative_kinematics(tmp_path):
+    urdf = pin.buildModelFromUrdf(str(models.export_hand_urdf(tmp_path / "f.urdf",
+                                                              include_wrist=False)))
+    mjcf = models.load_hand_pinocchio()
+    names = models.HAND_MAPPER_JOINT_NAMES
+    assert urdf.nq == 23
+    du, dm = urdf.createData(), mjcf.createData()
+    iu, im = models.pin_q_index(urdf, names), models.pin_q_index(mjcf, names)
+    lo, hi = models.joint_limits_rad(names)
+    rng = np.random.default_rng(4)
+    palm = mjcf.getFrameId("palm", pin.FrameType.BODY)
+    for _ in range(20):
+        q = rng.uniform(lo, hi)
+        qu, qm = np.zeros(urdf.nq), np.zeros(mjcf.nq)
+        qu[iu], qm[im] = q, q
+        pin.framesForwardKinematics(urdf, du, qu)
+        pin.framesForwardKinematics(mjcf, dm, qm)
+        for s in models.TIP_SITE_NAMES:
+            rel = dm.oMf[palm].actInv(dm.oMf[mjcf.getFrameId(s)])
+            Tu = du.oMf[urdf.getFrameId(s, pin.FrameType.BODY)]
+            np.testing.assert_allclose(Tu.translation, rel.translation, atol=1e-9)
+            np.testing.assert_allclose(Tu.rotation, rel.rotation, atol=1e-9)
