@@ -7,8 +7,9 @@ pointing down. Link offsets along z [m]: base->A1 0.1575, A1->A2 0.2025, A2->A3 
 A3->A4 0.2155, A4->A5 0.1845, A5->A6 0.2155, A6->A7 0.081, A7->flange 0.045: the flange is
 1.306 m above the base at q = 0.
 
-Masses follow the published iiwa 14 (about 30 kg in total); visual/collision geometry is
-capsules and cylinders in KUKA orange and grey.
+Link masses are the widely used iiwa_stack values (22.5 kg in total; the real arm weighs about
+30 kg, the difference sits in the base); visual/collision geometry is cylinders in KUKA
+orange and grey.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ ARM_JOINT_LIMITS_RAD = tuple(math.radians(d) for d in ARM_JOINT_LIMITS_DEG)
 ARM_VELOCITY_LIMITS_RAD_S = tuple(math.radians(d) for d in ARM_VELOCITY_LIMITS_DEG_S)
 _AXES = ((0, 0, 1), (0, 1, 0), (0, 0, 1), (0, -1, 0), (0, 0, 1), (0, 1, 0), (0, 0, 1))
 
-# Link masses [kg] and centres of mass in the link frame [m] (iiwa 14 public data, rounded).
+# Link masses [kg], centres of mass in the link frame [m], principal inertias [kg m^2].
 _MASS_KG = (5.0, 4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3)
 _COM_M = ((-0.1, 0.0, 0.07), (0.0, -0.03, 0.12), (0.0, 0.035, 0.06), (0.0, 0.03, 0.13),
           (0.0, 0.067, 0.034), (0.0, 0.021, 0.076), (0.0, 0.0006, 0.0004), (0.0, 0.0, 0.02))

@@ -267,9 +267,10 @@ def pin_q_index(model, names: tuple[str, ...] | list[str] = ROBOT_JOINT_NAMES) -
 
 
 def mj_qpos_index(model, names: tuple[str, ...] | list[str] = ROBOT_JOINT_NAMES) -> np.ndarray:
-    """qpos addresses in the MuJoCo model of the hinge joints `names` (also their dof address
-    for these 1-DoF joints when the model has no free joints before them; use `mj_dof_index`
-    when free bodies are present)."""
+    """qpos addresses in the MuJoCo model of the hinge joints `names`.
+
+    `data.qpos[mj_qpos_index(model)] = q_wire`. In the scene the robot's joints come first,
+    so its qpos and dof addresses coincide, but use `mj_dof_index` for qvel/qfrc arrays."""
     return np.array([model.jnt_qposadr[_mj_joint_id(model, n)] for n in names], dtype=np.int64)
 
 

@@ -46,20 +46,23 @@ class HandContactSensor:
         """
         out = self._out if out is None else out
         out[:] = 0.0
+        n = data.ncon
+        if n == 0:
+            return out
         gd = self.geom_digit
-        for i in range(data.ncon):
-            c = data.contact[i]
-            d1, d2 = gd[c.geom1], gd[c.geom2]
-            if d1 < 0 and d2 < 0:
-                continue
-            mujoco.mj_contactForce(self.model, data, i, self._f6)
+        d1s = gd[data.contact.geom1[:n]]
+        d2s = gd[data.contact.geom2[:n]]
+        frames = data.contact.frame[:n]
+        # Only the few contacts touching a fingertip reach the Python loop.
+        for i in np.flatnonzero((d1s >= 0) | (d2s >= 0)):
+            mujoco.mj_contactForce(self.model, data, int(i), self._f6)
             # Contact frame rows are its axes in world; the force is the one geom1 exerts on
             # geom2 along the normal (which points from geom1 to geom2).
-            f_world = self._f6[:3] @ c.frame.reshape(3, 3)
-            if d2 >= 0:
-                out[d2] += f_world
-            if d1 >= 0:
-                out[d1] -= f_world
+            f_world = self._f6[:3] @ frames[i].reshape(3, 3)
+            if d2s[i] >= 0:
+                out[d2s[i]] += f_world
+            if d1s[i] >= 0:
+                out[d1s[i]] -= f_world
         return out
 
     def hand_self_contacts(self, data: mujoco.MjData) -> int:
