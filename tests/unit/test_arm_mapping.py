@@ -147,6 +147,19 @@ def test_ik_treats_both_quaternion_signs_alike(slave_arm):
     assert a.rot_err_rad < np.radians(1.0)
 
 
+def test_ik_leaves_the_singular_candle_pose_smoothly(slave_arm):
+    # q = 0: joints 1, 3, 5, 7 share the vertical axis (a singular configuration).
+    ik = ArmIK(slave_arm, ArmMapperParams(**SLOW_OK).ik_params())
+    q = np.zeros(9)
+    p0, R0 = ik.fk(q)
+    quat0 = quat_from_matrix(R0)
+    for k in range(1, 31):
+        r = ik.solve(p0 + np.array([0.005, 0.0, -0.004]) * k, quat0, q)
+        assert np.max(np.abs(r.q_rad - q)) < 0.25  # no joint flips to escape the singularity
+        assert r.pos_err_m < 1e-3 and r.rot_err_rad < np.radians(1.0)
+        q = r.q_rad
+
+
 def test_ik_falls_back_to_the_last_solution_when_nlopt_fails(slave_arm, monkeypatch):
     ik = ArmIK(slave_arm)
     p, R = ik.fk(Q_ENGAGE + 0.05)
