@@ -47,8 +47,18 @@ class CaptureConfig(ServiceConfig):
 class HandMapperConfig(ServiceConfig):
     """Glove / keypoints → robot hand joint targets (eq 1–4)."""
 
-    mode: str = "hybrid"
-    input: str = "glove"
+    mode: Literal["hybrid", "direct_joint", "direct_cartesian"] = "hybrid"
+    """Mapping mode (``common.mapping.hand``): eq 1–4 or one of the paper's baselines."""
+    input: Literal["glove", "keypoints"] = "glove"
+    """``glove``: ``operator/glove`` through the calibration and the human hand model;
+    ``keypoints``: ``operator/hand_keypoints`` (a vision tracker)."""
+    mapping: str = "casia"
+    """Hand mapping file (TOML path) or built-in name (``common/mapping/hand/configs``)."""
+    calibration_samples: int = Field(20, ge=1, le=1000)
+    """Glove samples averaged per calibration pose (the last ones received)."""
+    glove_calibration: dict[str, Any] | None = None
+    """A stored glove calibration (``GloveCalibration.to_dict()``); None: wait for
+    ``control/calibrate`` (flat hand, then fist) before publishing."""
 
 
 @register("arm_mapper")
