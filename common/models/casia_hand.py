@@ -6,8 +6,8 @@ y toward the thumb, z out of the back of the hand (the palm faces -z). The wrist
 
 Joint sign conventions (all hinge, rad):
 - flexion joints (`*_mcp_flex`, `*_pip`, `*_dip`, thumb flexions): positive curls toward the palm;
-- `*_mcp_abd`: positive spreads the finger away from the middle finger (the middle finger's
-  positive is toward the thumb);
+- `*_mcp_abd`: rotation about the palm normal, positive toward the thumb (radial) for every
+  finger, as in `common.human.hand` (so index spreads with +, ring and little with -);
 - `palm_ring`, `palm_little`: positive cups the palm (ring/little metacarpals fold toward -z);
 - `thumb_cmc_rot`: positive swings the thumb from the palm plane in front of the palm (opposition);
 - `wrist_pitch`: positive flexes the hand toward the palm; `wrist_yaw`: positive toward the thumb.
@@ -78,8 +78,10 @@ _RANGES: dict[str, tuple[float, float]] = {
     "thumb_mcp_flex": (-0.20, 1.10),
     "thumb_ip": (-0.30, 1.40),
 }
+_ABD_RANGES = {"index": (-0.20, 0.35), "middle": (-0.30, 0.30), "ring": (-0.30, 0.20),
+               "little": (-0.40, 0.20)}
 for _f in FINGERS:
-    _RANGES[f"{_f}_mcp_abd"] = (-0.20, 0.35) if _f != "middle" else (-0.30, 0.30)
+    _RANGES[f"{_f}_mcp_abd"] = _ABD_RANGES[_f]
     _RANGES[f"{_f}_mcp_flex"] = (-0.35, 1.60)
     _RANGES[f"{_f}_pip"] = (0.0, 1.75)
     # Slightly wider than DIP_PIP_COUPLING * pip so the limit never fights the coupling.
@@ -184,7 +186,6 @@ def _phalanx(name: str, joint: Joint, pos, length_m: float, radius_m: float, mas
 def _finger(f: str, mcp_pos, gravcomp: float) -> Body:
     L1, L2, L3 = FINGER_LENGTHS_M[f]
     r = _FINGER_RADIUS_M[f]
-    abd_sign = 1.0 if f in ("index", "middle") else -1.0
     distal = _phalanx(f"{f}_distal", _joint(f"{f}_dip", (0, 1, 0)), (L2, 0.0, 0.0), L3,
                       0.96 * r, 0.022, f"{f}_tip", gravcomp)
     middle = _phalanx(f"{f}_middle", _joint(f"{f}_pip", (0, 1, 0)), (L1, 0.0, 0.0), L2,
@@ -197,7 +198,7 @@ def _finger(f: str, mcp_pos, gravcomp: float) -> Body:
     knuckle = Geom(f"{f}_knuckle", "cylinder", (0.6 * r, 1.05 * r), rgba=_JOINT_RGBA,
                    contype=0, conaffinity=0, group=1)
     return Body(f"{f}_base", pos=mcp_pos, quat=quat_axis_angle((0, 0, 1), _FINGER_YAW_RAD[f]),
-                joint=_joint(f"{f}_mcp_abd", (0, 0, abd_sign)), mass_kg=0.012,
+                joint=_joint(f"{f}_mcp_abd", (0, 0, 1)), mass_kg=0.012,
                 inertia_diag=(2e-6, 2e-6, 2e-6), geoms=[knuckle], children=[proximal],
                 gravcomp=gravcomp)
 

@@ -382,3 +382,30 @@ def test_hand_urdf_without_wrist_matches_the_palm_relative_kinematics(tmp_path):
             Tu = du.oMf[urdf.getFrameId(s, pin.FrameType.BODY)]
             np.testing.assert_allclose(Tu.translation, rel.translation, atol=1e-9)
             np.testing.assert_allclose(Tu.rotation, rel.rotation, atol=1e-9)
+
+
+def test_joint_signs_follow_the_human_hand_conventions():
+    """Positive abduction moves every fingertip toward the thumb (+y), positive flexion toward
+    the palm (-z), like common.human.hand; positive wrist pitch flexes toward the palm."""
+    pm = models.load_hand_pinocchio()
+    pd = pm.createData()
+    idx = models.pin_q_index(pm, models.HAND_JOINT_NAMES)
+
+    def tip(site: str, **q_named) -> np.ndarray:
+        q = np.zeros(len(models.HAND_JOINT_NAMES))
+        for n, v in q_named.items():
+            q[models.HAND_JOINT_NAMES.index(n)] = v
+        qp = np.zeros(pm.nq)
+        qp[idx] = q
+        pin.framesForwardKinematics(pm, pd, qp)
+        return pd.oMf[pm.getFrameId(site)].translation.copy()
+
+    for f in casia_hand.FINGERS:
+        rest = tip(f"{f}_tip")
+        assert tip(f"{f}_tip", **{f"{f}_mcp_abd": 0.15})[1] > rest[1] + 0.01, f
+        assert tip(f"{f}_tip", **{f"{f}_mcp_flex": 0.5})[2] < rest[2] - 0.03, f
+    rest = tip("middle_tip")
+    assert tip("middle_tip", wrist_pitch=0.5)[2] < rest[2] - 0.05
+    assert tip("middle_tip", wrist_yaw=0.3)[1] > rest[1] + 0.03
+    # opposition swings the thumb tip in front of the palm (-z)
+    assert tip("thumb_tip", thumb_cmc_rot=1.2)[2] < tip("thumb_tip")[2] - 0.05

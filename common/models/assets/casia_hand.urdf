@@ -471,8 +471,8 @@
     <origin xyz="0.121 -0.014 0" rpy="0 -0 -0.05" />
     <parent link="ring_metacarpal" />
     <child link="ring_base" />
-    <axis xyz="0 0 -1" />
-    <limit lower="-0.2" upper="0.35" effort="10" velocity="5" />
+    <axis xyz="0 0 1" />
+    <limit lower="-0.3" upper="0.2" effort="10" velocity="5" />
     <dynamics damping="0.05" friction="0" />
   </joint>
   <link name="little_metacarpal">
@@ -611,8 +611,8 @@
     <origin xyz="0.108 -0.014 0" rpy="0 -0 -0.12" />
     <parent link="little_metacarpal" />
     <child link="little_base" />
-    <axis xyz="0 0 -1" />
-    <limit lower="-0.2" upper="0.35" effort="10" velocity="5" />
+    <axis xyz="0 0 1" />
+    <limit lower="-0.4" upper="0.2" effort="10" velocity="5" />
     <dynamics damping="0.05" friction="0" />
   </joint>
   <joint name="palm_little" type="revolute">

@@ -69,7 +69,7 @@
               <geom name="ring_metacarpal_geom" type="box" size="0.057 0.0145 0.021" pos="0.054 -0.0155 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
               <body name="ring_base" pos="0.121 -0.014 0" quat="0.999687516276 -0 -0 -0.0249973959147" gravcomp="1">
                 <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-                <joint name="ring_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
+                <joint name="ring_mcp_abd" type="hinge" axis="0 0 1" range="-0.3 0.2" armature="0.002" damping="0.05" />
                 <geom name="ring_knuckle" type="cylinder" size="0.00732 0.01281" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
                 <body name="ring_proximal" gravcomp="1">
                   <inertial pos="0.0315 0 0" mass="0.05" diaginertia="3.721e-06 1.8398e-05 1.8398e-05" />
@@ -95,7 +95,7 @@
                 <geom name="little_metacarpal_geom" type="box" size="0.049 0.01425 0.021" pos="0.049 -0.01525 -0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
                 <body name="little_base" pos="0.108 -0.014 0" quat="0.998200539935 -0 -0 -0.0599640064794" gravcomp="1">
                   <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
-                  <joint name="little_mcp_abd" type="hinge" axis="0 0 -1" range="-0.2 0.35" armature="0.002" damping="0.05" />
+                  <joint name="little_mcp_abd" type="hinge" axis="0 0 1" range="-0.4 0.2" armature="0.002" damping="0.05" />
                   <geom name="little_knuckle" type="cylinder" size="0.0066 0.01155" rgba="0.55 0.56 0.6 1" contype="0" conaffinity="0" group="1" />
                   <body name="little_proximal" gravcomp="1">
                     <inertial pos="0.025 0 0" mass="0.05" diaginertia="3.025e-06 1.19291666667e-05 1.19291666667e-05" />
@@ -189,10 +189,10 @@
     <position name="middle_mcp_abd" joint="middle_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.3 0.3" forcerange="-2 2" />
     <position name="middle_mcp_flex" joint="middle_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
     <position name="middle_pip" joint="middle_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
-    <position name="ring_mcp_abd" joint="ring_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.2 0.35" forcerange="-2 2" />
+    <position name="ring_mcp_abd" joint="ring_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.3 0.2" forcerange="-2 2" />
     <position name="ring_mcp_flex" joint="ring_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
     <position name="ring_pip" joint="ring_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
-    <position name="little_mcp_abd" joint="little_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.2 0.35" forcerange="-2 2" />
+    <position name="little_mcp_abd" joint="little_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.4 0.2" forcerange="-2 2" />
     <position name="little_mcp_flex" joint="little_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
     <position name="little_pip" joint="little_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
   </actuator>
