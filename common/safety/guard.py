@@ -26,6 +26,11 @@ from common.safety.rate_limit import RateLimiter
 from common.safety.watchdog import ESTOP_TIMEOUT_S, HOLD_TIMEOUT_S, Staleness, Watchdog
 
 MAX_DT_S = 0.02  # a stalled loop must not turn into one big step when it resumes
+# After the guard itself was not updated for more than MAX_DT_S (the driver process was not
+# scheduled), commands that arrived meanwhile may still sit in the transport's queues: the
+# watchdog waits this long for them before judging staleness. Nothing can move the robot
+# during a stall of the driver, so the wait adds no risk.
+STALL_GRACE_S = 0.01
 CATCH_UP_TOLERANCE_RAD = 1e-4
 
 
@@ -85,9 +90,10 @@ class SafetyGuard:
         self.command_rad = np.zeros(n)
         self.goal_rad = np.zeros(n)
         self._last_update_s = now_s
+        self._grace_until_s = -np.inf
         self._catching_up = False
         self.counters: dict[str, int] = {"applied": 0, "ignored": 0, "rejected": 0,
-                                         "clamped_joints": 0, "rate_limited_steps": 0}
+                                         "clamped_joints": 0, "rate_limited_steps": 0, "stalls": 0}
         self.sync(initial_q_rad)
 
     # -------------------------------------------------------------------- state
@@ -170,14 +176,21 @@ class SafetyGuard:
         feed its watchdog; the goal stays where it is and an armed robot stays armed."""
         self.watchdogs[stream].feed(now_s)
 
-    def update(self, now_s: float) -> np.ndarray:
+    def update(self, now_s: float, check_watchdog: bool = True) -> np.ndarray:
         """Run the watchdog and advance the command to ``now_s`` [s]; returns the command [rad].
 
+        ``check_watchdog`` False skips the staleness check: for updates made on the arrival
+        of one stream's command, when the other streams' commands may still be in flight.
         The returned array is the guard's own buffer: copy it to keep it.
         """
-        dt_s = min(max(now_s - self._last_update_s, 0.0), MAX_DT_S)
+        raw_dt_s = now_s - self._last_update_s
+        if raw_dt_s > MAX_DT_S:
+            self._grace_until_s = now_s + STALL_GRACE_S
+            self.counters["stalls"] += 1
+        dt_s = min(max(raw_dt_s, 0.0), MAX_DT_S)
         self._last_update_s = now_s
-        self._check_watchdogs(now_s)
+        if check_watchdog and now_s >= self._grace_until_s:
+            self._check_watchdogs(now_s)
         if self.modes.mode is Mode.RUNNING:
             fraction = self.rearm_speed_fraction if self._catching_up else 1.0
             if self.rate.step(self.command_rad, self.goal_rad, dt_s, fraction):

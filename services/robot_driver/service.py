@@ -137,7 +137,9 @@ class RobotDriverService(Service):
         metrics.inc(f"targets.{stream}.{verdict.value}")
         if verdict is not Verdict.APPLIED:
             return
-        self.backend.command(guard.update(now_s))
+        # The watchdog is the control tick's job: here the other stream's commands may
+        # still be queued behind this one.
+        self.backend.command(guard.update(now_s, check_watchdog=False))
         self._applied_t_ns = time.time_ns()
         self._src_t_ns = src_t_ns
         if src_t_ns:

@@ -178,8 +178,12 @@ def test_hold_when_commands_stop_and_robot_stays_still(driver_factory):
     assert d.latest().mode == "running"
     wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
     first_hold = next((t, s) for t, s in d.since(last_ns) if s.mode == "hold")
-    latency_s = (first_hold[0] - last_ns) * 1e-9
-    assert latency_s <= HOLD_BUDGET_S, f"hold came {latency_s * 1e3:.0f} ms after the last command"
+    # The driver's publish time of that state (same machine clock): what the driver did, not
+    # when this (possibly descheduled) test process got to read it.
+    latency_s = (first_hold[1].t_ns - last_ns) * 1e-9
+    assert latency_s <= HOLD_BUDGET_S, (
+        f"hold published {latency_s * 1e3:.0f} ms after the last command (received here "
+        f"after {(first_hold[0] - last_ns) * 1e-6:.0f} ms)")
     assert "stale" in first_hold[1].reason
     time.sleep(0.6)
     after = q_of(d.since(first_hold[0]))

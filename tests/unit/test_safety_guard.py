@@ -220,3 +220,31 @@ def test_keepalive_alone_does_not_start_running():
     g.arm(np.zeros(N), 0.0)
     run(g, 0.0, 0.3, lambda t: g.keepalive("arm", t))
     assert g.mode is Mode.ARMED
+
+
+def test_a_stall_of_the_driver_waits_briefly_for_queued_commands():
+    g = make_guard()
+    g.arm(np.zeros(N), 0.0)
+    t = run(g, 0.0, 0.2, lambda t: g.submit("arm", np.array([0.1, 0.0]), t))
+    # The driver is not scheduled for 150 ms; commands sent meanwhile are still queued.
+    t_wake = t + 0.15
+    g.update(t_wake)
+    assert g.mode is Mode.RUNNING  # no verdict before the queue has drained
+    g.submit("arm", np.array([0.1, 0.0]), t_wake + 0.001)  # the backlog arrives
+    run(g, t_wake, t_wake + 0.05)
+    assert g.mode is Mode.RUNNING
+    assert g.counters["stalls"] == 1
+
+
+def test_a_stall_with_nothing_queued_still_holds_right_after_the_grace():
+    g = make_guard()
+    g.arm(np.zeros(N), 0.0)
+    t = run(g, 0.0, 0.2, lambda t: g.submit("arm", np.array([0.1, 0.0]), t))
+    t_wake = t + 0.15
+    g.update(t_wake)
+    t = t_wake
+    while g.mode is Mode.RUNNING:
+        t += DT
+        g.update(t)
+    assert g.mode is Mode.HOLD
+    assert 0.01 <= t - t_wake <= 0.01 + DT + 1e-9
