@@ -49,6 +49,9 @@ def _slots() -> list[tuple[float, float, float]]:
 
 
 PLACEMENT_SLOTS_M = tuple(_slots())
+# Headings of objects placed on slots: the headphones turn their band toward the robot so they
+# keep clear of their neighbours.
+_DEFAULT_YAW_RAD = {"headphones": -math.pi / 2}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -217,7 +220,8 @@ def _placements(objects) -> dict[str, tuple[float, float, float]]:
         names = list(objects)
         if len(names) > len(PLACEMENT_SLOTS_M):
             raise ValueError(f"at most {len(PLACEMENT_SLOTS_M)} objects fit on the table")
-        out = dict(zip(names, PLACEMENT_SLOTS_M, strict=False))
+        out = {n: (x, y, _DEFAULT_YAW_RAD.get(n, yaw))
+               for n, (x, y, yaw) in zip(names, PLACEMENT_SLOTS_M, strict=False)}
     unknown = [n for n in out if n not in ALL_OBJECTS]
     if unknown:
         raise KeyError(f"unknown objects {unknown}; objects are {list(ALL_OBJECTS)}")

@@ -57,6 +57,17 @@ def test_objects_rest_on_the_table_in_reach_and_are_light():
         assert np.linalg.norm(poses[name][0][:2] - (x, y)) < 0.03, name
 
 
+def test_objects_do_not_overlap_each_other_at_start():
+    m = scene.load_scene_mujoco()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    table = {m.geom("table_top").id, m.geom("floor").id}
+    # (flex contacts carry geom -1; the flex objects stand alone on their slots)
+    touching = [(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[:d.ncon]
+                if min(c.geom1, c.geom2) >= 0 and c.geom1 not in table and c.geom2 not in table]
+    assert touching == []
+
+
 def test_deformable_objects_deform_under_load_and_report_their_centroid():
     m = scene.load_scene_mujoco({"box": (0.6, 0.0, 0.0)})
     d = mujoco.MjData(m)
