@@ -245,9 +245,9 @@ def _measure(args: argparse.Namespace) -> dict:
                 msg.forces_n[2] = f_r[i, 0]  # thumb z
                 msg.forces_n[5] = f_r[i, 1]  # index z
                 msg.seq = i + 1
-                t = time.time_ns()
-                msg.t_ns = msg.src_t_ns = t
+                msg.t_ns = msg.src_t_ns = time.time_ns()
                 payload = msg.encode()
+                t = time.time_ns()  # after encoding: the clock starts at the hand-off to Zenoh
                 pub_t[i] = t * 1e-9
                 force_pub.put(payload)
 
