@@ -31,7 +31,6 @@ MAX_DT_S = 0.02  # a stalled loop must not turn into one big step when it resume
 # watchdog waits this long for them before judging staleness. Nothing can move the robot
 # during a stall of the driver, so the wait adds no risk.
 STALL_GRACE_S = 0.01
-CATCH_UP_TOLERANCE_RAD = 1e-4
 
 
 class Verdict(StrEnum):
@@ -195,8 +194,7 @@ class SafetyGuard:
             fraction = self.rearm_speed_fraction if self._catching_up else 1.0
             if self.rate.step(self.command_rad, self.goal_rad, dt_s, fraction):
                 self.counters["rate_limited_steps"] += 1
-            elif self._catching_up and np.allclose(self.command_rad, self.goal_rad, rtol=0.0,
-                                                   atol=CATCH_UP_TOLERANCE_RAD):
+            else:  # the command reached the goal: caught up
                 self._catching_up = False
             self.limits.clamp(self.command_rad)  # last line: the command never leaves limits
         return self.command_rad

@@ -42,6 +42,7 @@ class JointLimits:
         self.upper_rad = hi
         self.names = tuple(names) if names is not None else None
         self._inside = np.empty(lo.size, dtype=bool)
+        self._below_top = np.empty(lo.size, dtype=bool)
 
     @property
     def size(self) -> int:
@@ -54,9 +55,10 @@ class JointLimits:
         ``q_rad`` must be finite: non-finite input is refused upstream (a NaN has no safe
         "nearest" value, so it is never clamped into something that looks valid).
         """
-        inside = self._inside
+        inside, below_top = self._inside, self._below_top
         np.greater_equal(q_rad, self.lower_rad, out=inside)
-        inside &= q_rad <= self.upper_rad
+        np.less_equal(q_rad, self.upper_rad, out=below_top)
+        inside &= below_top
         np.clip(q_rad, self.lower_rad, self.upper_rad, out=q_rad)
         return int(inside.size - np.count_nonzero(inside))
 

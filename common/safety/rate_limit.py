@@ -30,6 +30,8 @@ class RateLimiter:
         self.max_speed_rad_s = v * scale
         self._step = np.empty_like(v)
         self._max_step = np.empty_like(v)
+        self._abs = np.empty_like(v)
+        self._over = np.empty(v.size, dtype=bool)
 
     @property
     def size(self) -> int:
@@ -45,9 +47,14 @@ class RateLimiter:
         """
         max_step = self._max_step
         np.multiply(self.max_speed_rad_s, max(dt_s, 0.0) * fraction, out=max_step)
-        step = self._step
+        step, over = self._step, self._over
         np.subtract(goal_rad, command_rad, out=step)
-        limited = bool(np.any(np.abs(step) > max_step))
-        np.clip(step, -max_step, max_step, out=step)
+        np.abs(step, out=self._abs)
+        np.greater(self._abs, max_step, out=over)
+        if not over.any():  # within reach: land exactly on the goal
+            command_rad[:] = goal_rad
+            return False
+        np.negative(max_step, out=self._abs)
+        np.clip(step, self._abs, max_step, out=step)
         command_rad += step
-        return limited
+        return True
