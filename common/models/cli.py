@@ -45,17 +45,22 @@ def _check(as_json: bool, n_configs: int) -> int:
         }))
         return 0
     s = model_summary()
-    print(f"robot model: {robot.ROBOT_MJCF}")
-    print(f"joints ({len(s['joints'])}):")
-    for j in s["joints"]:
-        print(f"  {j['name']:<18} [{j['lower_rad']:+.3f}, {j['upper_rad']:+.3f}] rad"
-              f"  max {j['max_vel_rad_s']:.2f} rad/s")
-    print(f"actuators ({len(s['actuators'])}):")
-    for a in s["actuators"]:
-        print(f"  {a['name']:<18} -> {a['joint']:<18} kp {a['kp']:<8g} kv {a['kv']:<6g}"
-              f" |tau| <= {a['force_limit']:g}")
-    for f, c in s["couplings"].items():
-        print(f"coupling: {f} = {c['ratio']} * {c['leader']}")
+    print(f"robot model file: {robot.ROBOT_MJCF} (hand alone: {robot.HAND_MJCF.name})")
+    groups = (("arm: KUKA LBR iiwa 14 R820", set(robot.ARM_JOINT_NAMES)),
+              ("hand: CASIA-like right hand", set(robot.HAND_JOINT_NAMES)))
+    actuators = {a["joint"]: a for a in s["actuators"]}
+    for title, members in groups:
+        joints = [j for j in s["joints"] if j["name"] in members]
+        n_act = sum(1 for j in joints if j["name"] in actuators)
+        print(f"{title}: {len(joints)} joints, {n_act} position actuators")
+        for j in joints:
+            a = actuators.get(j["name"])
+            servo = (f"kp {a['kp']:<7g} kv {a['kv']:<5g} |tau| <= {a['force_limit']:g} N m"
+                     if a else "coupled: " + next(
+                         f"{c['ratio']} * {c['leader']}" for f, c in s["couplings"].items()
+                         if f == j["name"]))
+            print(f"  {j['name']:<16} [{j['lower_rad']:+.3f}, {j['upper_rad']:+.3f}] rad"
+                  f"  {j['max_vel_rad_s']:.2f} rad/s  {servo}")
     print(f"sites: {', '.join(s['sites'])}")
     print(f"mass: arm {s['mass_kg']['arm']:.1f} kg, hand {s['mass_kg']['hand']:.2f} kg")
     print(f"FK Pinocchio vs MuJoCo over {fk.n_configs} configs: max position error "

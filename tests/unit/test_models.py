@@ -409,3 +409,18 @@ def test_joint_signs_follow_the_human_hand_conventions():
     assert tip("middle_tip", wrist_yaw=0.3)[1] > rest[1] + 0.03
     # opposition swings the thumb tip in front of the palm (-z)
     assert tip("thumb_tip", thumb_cmc_rot=1.2)[2] < tip("thumb_tip")[2] - 0.05
+
+
+def test_cli_check_json_prints_one_object_with_the_counts(capsys):
+    import json
+
+    from common.models.cli import main
+
+    assert main(["check", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["hand_joints"], out["hand_actuators"], out["arm_joints"]) == (25, 21, 7)
+    assert out["fk_max_err_m"] <= 1e-9
+    assert out["fk_configs"] >= 200
+    assert main(["check"]) == 0
+    text = capsys.readouterr().out
+    assert "index_dip" in text and "coupled: 0.75 * index_pip" in text
