@@ -424,3 +424,28 @@ def test_cli_check_json_prints_one_object_with_the_counts(capsys):
     assert main(["check"]) == 0
     text = capsys.readouterr().out
     assert "index_dip" in text and "coupled: 0.75 * index_pip" in text
+
+
+def test_pinocchio_and_mujoco_dynamics_agree():
+    """Same inertias, armature and gravity: mass matrix and gravity torques match, and MuJoCo's
+    gravcomp cancels exactly the gravity Pinocchio computes."""
+    pm, mm = models.load_robot_pinocchio(), models.load_robot_mujoco()
+    pd, md = pm.createData(), mujoco.MjData(mm)
+    pi, mi, di = models.pin_q_index(pm), models.mj_qpos_index(mm), models.mj_dof_index(mm)
+    lo, hi = models.joint_limits_rad()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = rng.uniform(lo, hi)
+        q_pin = np.zeros(pm.nq)
+        q_pin[pi] = q
+        md.qpos[mi] = q
+        md.qvel[:] = 0.0
+        mujoco.mj_forward(mm, md)
+        M_mj = np.zeros((mm.nv, mm.nv))
+        mujoco.mj_fullM(mm, md, M_mj)
+        M_pin = pin.crba(pm, pd, q_pin)
+        M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+        np.testing.assert_allclose(M_pin[np.ix_(pi, pi)], M_mj[np.ix_(di, di)], atol=1e-9)
+        g = pin.computeGeneralizedGravity(pm, pd, q_pin)[pi]
+        np.testing.assert_allclose(g, md.qfrc_bias[di], atol=1e-9)
+        np.testing.assert_allclose(md.qfrc_gravcomp[di], g, atol=1e-9)
