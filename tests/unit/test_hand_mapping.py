@@ -88,19 +88,14 @@ def test_objective_gradient_matches_finite_differences(hybrid):
     rng = np.random.default_rng(3)
     kin = hybrid.kin
     u = kin.clamp_free(hybrid._u_prev + rng.normal(0.0, 0.05, kin.nu))
-    g = np.zeros(kin.nu)
-    hybrid._cache_valid = False
-    f0 = hybrid._objective(u.copy(), g)
+    f0 = hybrid._evaluate(u.copy())
+    g = hybrid._cache_g.copy()
     num = np.zeros(kin.nu)
     h = 1e-6
     for i in range(kin.nu):
         e = np.zeros(kin.nu)
         e[i] = h
-        hybrid._cache_valid = False
-        fp = hybrid._objective(u + e, np.zeros(0))
-        hybrid._cache_valid = False
-        fm = hybrid._objective(u - e, np.zeros(0))
-        num[i] = (fp - fm) / (2 * h)
+        num[i] = (hybrid._evaluate(u + e) - hybrid._evaluate(u - e)) / (2 * h)
     assert np.isfinite(f0)
     assert np.allclose(g, num, rtol=1e-4, atol=1e-7 * max(1.0, np.abs(num).max()))
 

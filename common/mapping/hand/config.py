@@ -142,8 +142,9 @@ class SolverConfig(_Strict):
 
     max_time_s: float = Field(0.0015, gt=0)  # per-frame budget (nlopt maxtime)
     max_evals: int = Field(60, gt=0)
-    ftol_abs: float = Field(1e-5, gt=0)  # on the unscaled eq 1 cost
-    objective_scale: float = Field(0.3, gt=0)
+    ftol_abs: float = Field(1e-5, gt=0)  # on the eq 1 cost
+    # Diagonal (Gauss-Newton) preconditioning of SLSQP's variables each frame.
+    precondition: bool = True
     xtol_abs_rad: float = Field(1e-4, gt=0)
 
 

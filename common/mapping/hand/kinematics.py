@@ -191,6 +191,8 @@ class HandKinematics:
             C[3 + a, 3 + 3 * b + c] = sign
         self._C = C
         self._G = np.zeros((6, self.model.nv))
+        self._jp = np.zeros((self.n_points, 3, self.model.nv))
+        self._support_3 = self.support_mask[:, None, :].copy()
 
     # ------------------------------------------------------------------ q <-> u
     def expand(self, u_rad: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -238,6 +240,26 @@ class HandKinematics:
         np.dot(self._C, pf.T @ self.support_mask, out=self._G)
         # data.J is (6, nv): rows 0-2 linear, 3-5 angular, world frame.
         return np.einsum("ij,ij->j", self._G, self.data.J)
+
+    def point_jacobians(self) -> np.ndarray:
+        """World position Jacobians of the points at the last ``update``, (K, 3, nv).
+
+        Column j of point k: M_kj (v_j + w_j x p_k), from the world-frame ``data.J``.
+        """
+        J = self.data.J
+        lin, w = J[:3], J[3:]
+        P = self.pos_m
+        out = self._jp
+        # (w x p) component-wise, every point and joint at once.
+        np.multiply(w[1], P[:, 2:3], out=out[:, 0])
+        out[:, 0] -= w[2] * P[:, 1:2]
+        np.multiply(w[2], P[:, 0:1], out=out[:, 1])
+        out[:, 1] -= w[0] * P[:, 2:3]
+        np.multiply(w[0], P[:, 1:2], out=out[:, 2])
+        out[:, 2] -= w[1] * P[:, 0:1]
+        out += lin
+        out *= self._support_3
+        return out
 
     def point_grad_to_free(self, force: np.ndarray) -> np.ndarray:
         """Gradient over the free joints u of a point loss, through q = B u + c."""

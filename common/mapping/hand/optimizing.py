@@ -71,7 +71,6 @@ class OptimizingMapper(HandMapper):
         self._has_term = len(term_entries) > 0
         # Preallocated per-frame state.
         self._u_prev = kin.free_from_q(self._q_last).copy()
-        self._gq = np.zeros(kin.nq)
         self._best_u = self._u_prev.copy()
         self._best_cost = np.inf
         self._cache_u = np.zeros(kin.nu)
@@ -79,15 +78,18 @@ class OptimizingMapper(HandMapper):
         self._cache_f = 0.0
         self._cache_valid = False
         s = cfg.solver
-        # SLSQP starts from an identity Hessian: its first step is -grad. Scaling the cost
-        # so that step is about the right length saves iterations (the minimum is the same).
-        self._scale = s.objective_scale
+        self._precondition = s.precondition
+        self._xtol_rad = s.xtol_abs_rad
+        self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
+        self._cache_z = np.zeros(kin.nu)
+        self._gz = np.zeros(kin.nu)
+        self._sw = np.zeros(3 * group.n)
+        self._term_scatter = np.zeros(kin.nq)
+        self._B2 = kin.B**2
+        self._diag_BtB = np.diag(self._BtB).copy()
         opt = nlopt.opt(nlopt.LD_SLSQP, kin.nu)
-        opt.set_lower_bounds(kin.u_lower_rad)
-        opt.set_upper_bounds(kin.u_upper_rad)
         opt.set_min_objective(self._objective)
-        opt.set_ftol_abs(s.ftol_abs * s.objective_scale)
-        opt.set_xtol_abs(s.xtol_abs_rad)
+        opt.set_ftol_abs(s.ftol_abs)
         opt.set_maxeval(s.max_evals)
         opt.set_maxtime(s.max_time_s)
         self._opt = opt
@@ -102,21 +104,20 @@ class OptimizingMapper(HandMapper):
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
 
     # ------------------------------------------------------------------ objective
-    def _objective(self, u: np.ndarray, grad: np.ndarray) -> float:
+    def _objective(self, z: np.ndarray, grad: np.ndarray) -> float:
+        """NLopt's view: the cost over z = u / D, with its gradient."""
         # SLSQP's line search asks for f alone and then for f and grad at the same point:
-        # compute both every time (the Jacobians cost little next to the call overhead) and
-        # answer the repeat from the cache.
-        if self._cache_valid and np.array_equal(u, self._cache_u):
-            if grad.size > 0:
-                grad[:] = self._cache_g
-            return self._cache_f
-        f = self._evaluate(u)
+        # compute both every time and answer the repeat from the cache.
+        if not (self._cache_valid and np.array_equal(z, self._cache_z)):
+            self._cache_z[:] = z
+            self._evaluate(z * self._D)
+            np.multiply(self._cache_g, self._D, out=self._gz)
         if grad.size > 0:
-            grad[:] = self._cache_g
-        return f
+            grad[:] = self._gz
+        return self._cache_f
 
     def _evaluate(self, u: np.ndarray) -> float:
-        """Cost at u [rad]; leaves the scaled gradient in ``_cache_g``."""
+        """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g``."""
         kin = self.kin
         P = kin.update(u)
         R = self._incidence @ P
@@ -132,19 +133,33 @@ class OptimizingMapper(HandMapper):
             nrm = np.sqrt(sq + self._delta * self._delta)
             w2 = self.targets.w2_s1
             cost += float(w2 @ (nrm - self._delta))
+            self._term_w = (w2 / nrm)[self._term_group]  # IRLS weight, for the preconditioner
         gq = kin.point_grad_to_q(self._incidence_T2 @ wR)
         if self._has_term:
-            gq[self._term_q] += (w2 / nrm)[self._term_group] * e
+            gq[self._term_q] += self._term_w * e
         g = gq @ kin.B
         g += (2.0 * self._w3) * BtB_du
-        np.multiply(g, self._scale, out=self._cache_g)
+        self._cache_g[:] = g
         if cost < self._best_cost:
             self._best_cost = cost
             self._best_u[:] = u
-        self._cache_u[:] = u
-        self._cache_f = cost * self._scale
+        self._cache_f = cost
         self._cache_valid = True
-        return self._cache_f
+        return cost
+
+    def _diag_hessian(self) -> np.ndarray:
+        """Gauss-Newton diagonal of the cost's Hessian over u at the last evaluation."""
+        kin = self.kin
+        Jp = kin.point_jacobians()  # (K, 3, nv)
+        n = self.group.n
+        Jv = (self._incidence @ Jp.reshape(kin.n_points, -1)).reshape(3 * n, -1) @ kin.B
+        self._sw.reshape(n, 3)[:] = self.targets.w1[:, None]
+        H = 2.0 * np.einsum("i,ij,ij->j", self._sw, Jv, Jv)
+        H += (2.0 * self._w3) * self._diag_BtB
+        if self._has_term:
+            self._term_scatter[self._term_q] = self._term_w
+            H += self._term_scatter @ self._B2
+        return H
 
     # ------------------------------------------------------------------ solve
     def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
@@ -152,12 +167,25 @@ class OptimizingMapper(HandMapper):
         self.targets.update(keypoints_m)
         if self._has_term:
             self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
-        u0 = self.kin.clamp_free(self._u_prev)
+        kin = self.kin
+        u0 = kin.clamp_free(self._u_prev)
         self._best_cost = np.inf
-        self._cache_valid = False  # targets changed
+        self._evaluate(u0)  # SLSQP's first point; also where the preconditioner is taken
+        if self._precondition:
+            # SLSQP starts from an identity Hessian; in z = u / D with D = diag(H)^-1/2 its
+            # first steps are Newton-like, which saves iterations (same minimum, same bounds).
+            self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
+        opt = self._opt
+        D = self._D
+        opt.set_lower_bounds(kin.u_lower_rad / D)
+        opt.set_upper_bounds(kin.u_upper_rad / D)
+        opt.set_xtol_abs(self._xtol_rad / D)
+        z0 = u0 / D
+        self._cache_z[:] = z0
+        np.multiply(self._cache_g, D, out=self._gz)
         try:
-            self._opt.optimize(u0)
-            code = self._opt.last_optimize_result()
+            opt.optimize(z0)
+            code = opt.last_optimize_result()
             if code in _BUDGET_CODES:
                 self.counters.budget_hits += 1
         except nlopt.RoundoffLimited:
