@@ -278,6 +278,10 @@ def build_hand(gravcomp: float = 1.0) -> Body:
         geoms=[_palm_box("palm_geom", 0.012, 0.136, -0.0015, 0.064, (0, 0, 0)),
                Geom("palm_heel", "capsule", (0.02, 0.045), pos=(0.022, 0.0, -0.002),
                     quat=(math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0), rgba=_PALM_RGBA,
+                    friction=_SKIN_FRICTION),
+               # thenar eminence: the padded base of the thumb on the palm side
+               Geom("palm_thenar", "ellipsoid", (0.042, 0.022, 0.008), pos=(0.052, 0.04, -0.019),
+                    quat=quat_axis_angle((0, 0, 1), 0.6), rgba=_PALM_RGBA,
                     friction=_SKIN_FRICTION)],
         sites=[Site("palm_center", pos=(0.085, 0.0, -0.021))],
         children=[fingers["index"], fingers["middle"], ring_met,

@@ -73,9 +73,10 @@ def _arm_geom(g: Geom) -> Geom:
 
 
 def _housing(name: str, z_m: float, radius_m: float, half_m: float, rgba=_GREY) -> Geom:
-    """Joint housing: a cylinder across the link (axis y) at height z."""
-    return _arm_geom(Geom(name, "cylinder", (radius_m, half_m), pos=(0.0, 0.0, z_m),
-                          quat=Z_TO_Y_QUAT, rgba=rgba))
+    """Joint housing across the link (axis y) at height z: a cylinder with rounded (sphere-cap)
+    ends, like the iiwa's domed joint covers."""
+    return _arm_geom(Geom(name, "capsule", (radius_m, max(half_m - 0.6 * radius_m, 0.01)),
+                          pos=(0.0, 0.0, z_m), quat=Z_TO_Y_QUAT, rgba=rgba))
 
 
 def _ring(name: str, z_m: float, radius_m: float, rgba=_DARK) -> Geom:

@@ -86,6 +86,18 @@
         <cylinder radius="0.02" length="0.13" />
       </geometry>
     </collision>
+    <visual name="palm_thenar">
+      <origin xyz="0.052 0.04 -0.019" rpy="0 -0 0.6" />
+      <geometry>
+        <cylinder radius="0.042" length="0.044" />
+      </geometry>
+    </visual>
+    <collision name="palm_thenar">
+      <origin xyz="0.052 0.04 -0.019" rpy="0 -0 0.6" />
+      <geometry>
+        <cylinder radius="0.042" length="0.044" />
+      </geometry>
+    </collision>
   </link>
   <link name="palm_center" />
   <joint name="palm_center_fixed" type="fixed">

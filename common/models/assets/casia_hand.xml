@@ -18,6 +18,7 @@
             <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.52 0.35" armature="0.02" damping="0.5" />
             <geom name="palm_geom" type="box" size="0.062 0.03275 0.021" pos="0.074 0.03125 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
             <geom name="palm_heel" type="capsule" size="0.02 0.045" pos="0.022 0 -0.002" quat="0.707106781187 0.707106781187 0 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+            <geom name="palm_thenar" type="ellipsoid" size="0.042 0.022 0.008" pos="0.052 0.04 -0.019" quat="0.955336489126 0 0 0.295520206661" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
             <site name="palm_center" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.085 0 -0.021" />
             <body name="index_base" pos="0.142 0.048 0" quat="0.999550033749 0 0 0.0299955002025" gravcomp="1">
               <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />

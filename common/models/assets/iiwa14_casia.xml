@@ -11,33 +11,33 @@
         <inertial pos="0 -0.03 0.12" mass="4" diaginertia="0.1 0.09 0.02" />
         <joint name="iiwa_joint_1" type="hinge" axis="0 0 1" range="-2.96705972839 2.96705972839" armature="0.6" damping="2" />
         <geom name="iiwa_link_1_geom" type="cylinder" size="0.095 0.065" pos="0 0 0.085" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
-        <geom name="iiwa_link_1_housing" type="cylinder" size="0.095 0.085" pos="0 0 0.2025" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
+        <geom name="iiwa_link_1_housing" type="capsule" size="0.095 0.028" pos="0 0 0.2025" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
         <body name="iiwa_link_2" pos="0 0 0.2025" gravcomp="1">
           <inertial pos="0 0.035 0.06" mass="4" diaginertia="0.05 0.018 0.044" />
           <joint name="iiwa_joint_2" type="hinge" axis="0 1 0" range="-2.09439510239 2.09439510239" armature="0.6" damping="2" />
-          <geom name="iiwa_link_2_housing" type="cylinder" size="0.092 0.07" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
+          <geom name="iiwa_link_2_housing" type="capsule" size="0.092 0.0148" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
           <geom name="iiwa_link_2_geom" type="cylinder" size="0.085 0.07725" pos="0 0 0.10725" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
           <geom name="iiwa_link_2_ring" type="cylinder" size="0.08 0.006" pos="0 0 0.1925" rgba="0.22 0.23 0.25 1" contype="0" conaffinity="0" group="1" />
           <body name="iiwa_link_3" pos="0 0 0.2045" gravcomp="1">
             <inertial pos="0 0.03 0.13" mass="3" diaginertia="0.08 0.075 0.01" />
             <joint name="iiwa_joint_3" type="hinge" axis="0 0 1" range="-2.96705972839 2.96705972839" armature="0.3" damping="1" />
             <geom name="iiwa_link_3_geom" type="cylinder" size="0.085 0.07" pos="0 0 0.07" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
-            <geom name="iiwa_link_3_housing" type="cylinder" size="0.085 0.08" pos="0 0 0.2155" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
+            <geom name="iiwa_link_3_housing" type="capsule" size="0.085 0.029" pos="0 0 0.2155" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
             <body name="iiwa_link_4" pos="0 0 0.2155" gravcomp="1">
               <inertial pos="0 0.067 0.034" mass="2.7" diaginertia="0.03 0.01 0.029" />
               <joint name="iiwa_joint_4" type="hinge" axis="0 -1 0" range="-2.09439510239 2.09439510239" armature="0.3" damping="1" />
-              <geom name="iiwa_link_4_housing" type="cylinder" size="0.082 0.066" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
+              <geom name="iiwa_link_4_housing" type="capsule" size="0.082 0.0168" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
               <geom name="iiwa_link_4_geom" type="cylinder" size="0.075 0.06975" pos="0 0 0.09975" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
               <geom name="iiwa_link_4_ring" type="cylinder" size="0.072 0.006" pos="0 0 0.1745" rgba="0.22 0.23 0.25 1" contype="0" conaffinity="0" group="1" />
               <body name="iiwa_link_5" pos="0 0 0.1845" gravcomp="1">
                 <inertial pos="0 0.021 0.076" mass="1.7" diaginertia="0.02 0.018 0.005" />
                 <joint name="iiwa_joint_5" type="hinge" axis="0 0 1" range="-2.96705972839 2.96705972839" armature="0.12" damping="0.5" />
                 <geom name="iiwa_link_5_geom" type="cylinder" size="0.075 0.07" pos="0 0 0.07" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
-                <geom name="iiwa_link_5_housing" type="cylinder" size="0.072 0.072" pos="0 0 0.2155" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
+                <geom name="iiwa_link_5_housing" type="capsule" size="0.072 0.0288" pos="0 0 0.2155" quat="0.707106781187 -0.707106781187 0 0" rgba="0.96 0.45 0.05 1" contype="2" conaffinity="1" />
                 <body name="iiwa_link_6" pos="0 0 0.2155" gravcomp="1">
                   <inertial pos="0 0.0006 0.0004" mass="1.8" diaginertia="0.005 0.0036 0.0047" />
                   <joint name="iiwa_joint_6" type="hinge" axis="0 1 0" range="-2.09439510239 2.09439510239" armature="0.08" damping="0.3" />
-                  <geom name="iiwa_link_6_housing" type="cylinder" size="0.07 0.06" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
+                  <geom name="iiwa_link_6_housing" type="capsule" size="0.07 0.018" quat="0.707106781187 -0.707106781187 0 0" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
                   <geom name="iiwa_link_6_geom" type="cylinder" size="0.062 0.038" pos="0 0 0.038" rgba="0.62 0.63 0.66 1" contype="2" conaffinity="1" />
                   <body name="iiwa_link_7" pos="0 0 0.081" gravcomp="1">
                     <inertial pos="0 0 0.02" mass="0.3" diaginertia="0.001 0.001 0.001" />
@@ -59,6 +59,7 @@
                           <joint name="wrist_yaw" type="hinge" axis="0 0 1" range="-0.52 0.35" armature="0.02" damping="0.5" />
                           <geom name="palm_geom" type="box" size="0.062 0.03275 0.021" pos="0.074 0.03125 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
                           <geom name="palm_heel" type="capsule" size="0.02 0.045" pos="0.022 0 -0.002" quat="0.707106781187 0.707106781187 0 0" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
+                          <geom name="palm_thenar" type="ellipsoid" size="0.042 0.022 0.008" pos="0.052 0.04 -0.019" quat="0.955336489126 0 0 0.295520206661" rgba="0.72 0.73 0.76 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
                           <site name="palm_center" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.085 0 -0.021" />
                           <body name="index_base" pos="0.142 0.048 0" quat="0.999550033749 0 0 0.0299955002025" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.012" diaginertia="2e-06 2e-06 2e-06" />
