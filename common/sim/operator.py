@@ -23,10 +23,17 @@ from typing import Any, NamedTuple
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from common.human.arm import ArmShape
+from common.human.arm import HAND_FRAME_IN_PALM, ArmShape
 from common.human.hand import HandModel, default_hand
-from common.rotations import quat_to_matrix
-from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK
+from common.rotations import (
+    quat_from_axis_angle,
+    quat_from_matrix,
+    quat_multiply,
+    quat_normalize,
+    quat_slerp,
+    quat_to_matrix,
+)
+from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK, rotvec
 from common.sim.operator_devices import SimWearables, WearableParams
 
 __all__ = [
@@ -53,9 +60,13 @@ class OperatorBeliefs(BaseModel):
     q_robot_from_body: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     """Rotation from the operator's body frame to the robot base frame [w, x, y, z]."""
 
+    def rotation(self) -> np.ndarray:
+        """``R_robot_from_body`` (3×3)."""
+        return quat_to_matrix(np.asarray(self.q_robot_from_body, float))
+
     def matrix(self) -> np.ndarray:
         """``M`` (3×3) with robot Δp = M · human Δp."""
-        return np.diag(self.rho) @ quat_to_matrix(np.asarray(self.q_robot_from_body, float))
+        return np.diag(self.rho) @ self.rotation()
 
 
 class OperatorParams(BaseModel):
@@ -68,6 +79,12 @@ class OperatorParams(BaseModel):
     visual_gain_per_s: float = Field(
         2.5, gt=0.0, description="closed-loop correction rate on the observed robot hand [1/s]")
     hand_speed_m_s: float = Field(0.25, gt=0.0, description="largest human hand speed [m/s]")
+    turn_speed_rad_s: float = Field(
+        1.0, gt=0.0, description="largest human hand turning speed [rad/s]")
+    joint_speed_rad_s: float = Field(3.0, gt=0.0, description="largest human joint speed [rad/s]")
+    rearm_on_hold: bool = Field(
+        True, description="re-arm the robot (control/arm) when it stops in hold mid-task, as "
+                          "an operator pressing 'arm' again would")
     force_feedback: bool = Field(
         True, description="close the hand until the felt force reaches force_threshold_n")
     force_threshold_n: float = Field(
@@ -135,12 +152,19 @@ class SimOperator:
         self.wearables = SimWearables(self.params.wearables, self.ik.arm)
         self.M = self.params.beliefs.matrix()
         self.M_inv = np.linalg.inv(self.M)
+        self.R_rb = self.params.beliefs.rotation()
         self.q7 = np.zeros(7)  # the calibration pose: arm hanging, palm toward the body
         self.q20 = self.hand.pose("flat")
         self.hand_cmd_m, _, _ = self.ik.forward(self.q7)
         self.palm_quat_cmd = self.ik.palm_quat(READY_POSE_RAD)
         self.arm_in_cartesian = False  # joint-space moves (calibration) until engaged
         self.robot_target_m: np.ndarray | None = None
+        self.robot_rot_target: np.ndarray | None = None  # wanted robot palm frame (3×3)
+        self._hold_since_s: float | None = None
+        self._last_rearm_s = -np.inf
+        self.comfort_m = self.ik.forward(READY_POSE_RAD)[0]  # where the hand likes to work
+        self._stuck_since_s: float | None = None
+        self._reclutch: tuple[float, np.ndarray, np.ndarray] | None = None  # t0, from, to
         self.steps = list(task)
         self.index = -1
         self.events: list[Event] = []
@@ -184,6 +208,7 @@ class SimOperator:
             self._next_step(obs)
         if self.arm_in_cartesian:
             self._servo(obs, dt)
+            self._watch_robot(obs)
         events, self.events = self.events, []
         return OperatorOutput(self.q7.copy(), self.q20.copy(),
                               self.wearables.imu_quats(self.q7, obs.t_s),
@@ -200,10 +225,51 @@ class SimOperator:
             return float("inf")
         return float(np.linalg.norm(self.robot_target_m - obs.hand_pos_m))
 
+    def clamp_reach(self, pos_body_m: np.ndarray, margin: float = 1.0) -> np.ndarray:
+        """``pos_body_m`` pulled inside ``margin`` × the arm's reach around the shoulder."""
+        off = np.asarray(pos_body_m, float) - self._shoulder
+        dist = float(np.linalg.norm(off))
+        limit = margin * self._reach_m
+        return self._shoulder + off * (limit / dist) if dist > limit else self._shoulder + off
+
+    def palm_quat_for_robot_frame(self, robot_rot: np.ndarray) -> np.ndarray:
+        """The human palm orientation q_BP whose hand frame, mapped through the believed
+        body→robot rotation, has the robot palm's orientation ``robot_rot`` (3×3, base)."""
+        R_bh = self.R_rb.T @ robot_rot  # the hand frame the operator wants, in its body
+        return quat_from_matrix(R_bh @ HAND_FRAME_IN_PALM.T)
+
+    def _watch_robot(self, obs: Observation) -> None:
+        """Re-arm a robot that stopped in hold (a stall, not an e-stop) after 0.3 s."""
+        if obs.robot_mode != "hold" or not self.params.rearm_on_hold:
+            self._hold_since_s = None
+            return
+        if self._hold_since_s is None:
+            self._hold_since_s = obs.t_s
+        if obs.t_s - self._hold_since_s > 0.3 and obs.t_s - self._last_rearm_s > 2.0:
+            self.emit("arm")
+            self._last_rearm_s = obs.t_s
+            self.result["rearms"] = self.result.get("rearms", 0) + 1
+
+    def _turn(self, obs: Observation, dt: float) -> None:
+        """Turn the palm so that the observed robot palm frame nears ``robot_rot_target``."""
+        if self.robot_rot_target is None or obs.hand_rot is None or dt <= 0.0:
+            return
+        w_base = rotvec(self.robot_rot_target @ obs.hand_rot.T)  # base frame [rad]
+        w_body = self.R_rb.T @ w_base * self.params.visual_gain_per_s
+        speed = float(np.linalg.norm(w_body))
+        if speed > self.params.turn_speed_rad_s:
+            w_body *= self.params.turn_speed_rad_s / speed
+        angle = float(np.linalg.norm(w_body)) * dt
+        if angle > 1e-9:
+            turn = quat_from_axis_angle(w_body, np.array(angle))
+            self.palm_quat_cmd = quat_normalize(quat_multiply(turn, self.palm_quat_cmd))
+
     def _servo(self, obs: Observation, dt: float) -> None:
         """Visual servo: move the human hand so that the observed robot hand nears the target."""
         p = self.params
-        if self.robot_target_m is not None and obs.hand_pos_m is not None and dt > 0.0:
+        if self._reclutch is not None:
+            self._reclutching(obs)
+        elif self.robot_target_m is not None and obs.hand_pos_m is not None and dt > 0.0:
             err_robot = self.robot_target_m - obs.hand_pos_m
             v_human = p.visual_gain_per_s * (self.M_inv @ err_robot)
             speed = float(np.linalg.norm(v_human))
@@ -211,18 +277,48 @@ class SimOperator:
                 v_human *= p.hand_speed_m_s / speed
             self.hand_cmd_m = self.hand_cmd_m + v_human * dt
         # A person cannot reach past arm's length: keep the command inside the reach.
-        off = self.hand_cmd_m - self._shoulder
-        dist = float(np.linalg.norm(off))
-        if dist > self._reach_m:
-            self.hand_cmd_m = self._shoulder + off * (self._reach_m / dist)
-        res = self.ik.solve(self.q7, self.hand_cmd_m, self.palm_quat_cmd)
+        self.hand_cmd_m = self.clamp_reach(self.hand_cmd_m)
+        self._turn(obs, dt)
+        step = self.params.joint_speed_rad_s * dt if dt > 0.0 else None
+        res = self.ik.solve(self.q7, self.hand_cmd_m, self.palm_quat_cmd, iterations=2,
+                            max_step_rad=step)
         self.q7 = res.q7_rad
+        # Orientation anti-windup: the wanted palm never runs > 0.3 rad ahead of the real one.
+        if res.rot_err_rad > 0.3:
+            actual = self.ik.palm_quat(self.q7)
+            self.palm_quat_cmd = quat_slerp(actual, self.palm_quat_cmd, 0.3 / res.rot_err_rad)
         # Anti-windup: the command never runs more than 3 cm ahead of the real hand.
         actual = self.ik.forward(self.q7)[0]
         lead = self.hand_cmd_m - actual
         n = float(np.linalg.norm(lead))
         if n > 0.03:
             self.hand_cmd_m = actual + lead * (0.03 / n)
+        self._check_stuck(obs, res.pos_err_m)
+
+    def _check_stuck(self, obs: Observation, ik_err_m: float) -> None:
+        """At the edge of its own reach, a person re-clutches: release, move back, engage."""
+        far = self.robot_error_m(obs) > 0.01
+        if self._reclutch is not None or not far or ik_err_m < 0.012:
+            self._stuck_since_s = None
+            return
+        if self._stuck_since_s is None:
+            self._stuck_since_s = obs.t_s
+        elif obs.t_s - self._stuck_since_s > 1.0:
+            here = self.hand_pos_body_m()
+            self.emit("clutch", engage=False)
+            self._reclutch = (obs.t_s, here, here + 0.6 * (self.comfort_m - here))
+            self._stuck_since_s = None
+            self.result["reclutches"] = self.result.get("reclutches", 0) + 1
+
+    def _reclutching(self, obs: Observation) -> None:
+        """Disengaged: bring the hand back toward the comfortable spot, then engage again."""
+        t0, start, goal = self._reclutch
+        s = min(1.0, (obs.t_s - t0) / 1.0)
+        self.hand_cmd_m = start + (goal - start) * (s * s * (3.0 - 2.0 * s))
+        if obs.t_s - t0 >= 1.3:  # moved and settled: engage where the hand is now
+            self.emit("clutch", engage=True)
+            self.hand_cmd_m = self.hand_pos_body_m()
+            self._reclutch = None
 
     def _next_step(self, obs: Observation) -> None:
         self.index += 1

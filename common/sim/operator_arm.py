@@ -18,7 +18,7 @@ import numpy as np
 from common.human.arm import ARM_LOWER_RAD, ARM_UPPER_RAD, ArmShape, HumanArm
 from common.rotations import quat_from_matrix, quat_to_matrix, rot_axis_angle_matrix
 
-__all__ = ["ArmIkResult", "HumanArmIK", "READY_POSE_RAD"]
+__all__ = ["ArmIkResult", "HumanArmIK", "READY_POSE_RAD", "rotvec"]
 
 # The joint axes of common.human.arm (each in its parent link frame at calibration).
 _AXES = np.array(
@@ -48,7 +48,7 @@ class HumanArmIK:
         max_step_rad: largest joint change per iteration (keeps steps human-smooth).
     """
 
-    def __init__(self, shape: ArmShape | None = None, rot_weight_m: float = 0.1,
+    def __init__(self, shape: ArmShape | None = None, rot_weight_m: float = 0.01,
                  damping: float = 0.02, rest_weight: float = 2e-4,
                  max_step_rad: float = 0.15, rest_q7_rad: np.ndarray = READY_POSE_RAD) -> None:
         self.arm = HumanArm(shape or ArmShape())
@@ -88,14 +88,18 @@ class HumanArmIK:
         return quat_from_matrix(self.forward(q7)[1])
 
     def solve(self, q7_start: np.ndarray, hand_pos_m: np.ndarray,
-              palm_quat: np.ndarray | None = None, iterations: int = 1) -> ArmIkResult:
+              palm_quat: np.ndarray | None = None, iterations: int = 1,
+              max_step_rad: float | None = None) -> ArmIkResult:
         """Joint angles [rad] that put the palm centre at ``hand_pos_m`` (body frame [m]).
 
         ``palm_quat`` (``q_BP``, [w, x, y, z]) is the wanted palm orientation, or None to leave
         it free. Starts from ``q7_start`` (the current posture) and runs ``iterations`` DLS
         steps (one per control tick is enough when the target moves smoothly); an
         unreachable target gives the closest posture and a non-zero error.
+        ``max_step_rad`` caps each joint's change per iteration (a person's joint speed
+        times the tick), default the constructor's.
         """
+        cap = self._max_step if max_step_rad is None else max_step_rad
         q = np.clip(np.asarray(q7_start, float), self.lower_rad, self.upper_rad)
         target = np.asarray(hand_pos_m, float)
         R_target = None if palm_quat is None else quat_to_matrix(palm_quat)
@@ -107,21 +111,30 @@ class HumanArmIK:
             p_h, R_p, J = self.forward(q)
             e[:3] = target - p_h
             if R_target is not None:
-                e[3:] = _rotvec(R_target @ R_p.T)
+                e[3:] = rotvec(R_target @ R_p.T)
             Jr, er = J[rows], e[rows]
-            JtW = Jr.T * W
-            dq = np.linalg.solve(JtW @ Jr + eye7, JtW @ er + self._rest_weight * (self._rest - q))
+            free = np.ones(7)
+            for _ in range(2):  # active set: a joint pushed past its limit is held there
+                Jf = Jr * free
+                JtW = Jf.T * W
+                dq = np.linalg.solve(JtW @ Jf + eye7,
+                                     JtW @ er + self._rest_weight * free * (self._rest - q))
+                blocked = ((q + dq < self.lower_rad) & (dq < 0)) | \
+                          ((q + dq > self.upper_rad) & (dq > 0))
+                if not blocked.any() or not (free[blocked] > 0).any():
+                    break
+                free[blocked] = 0.0
             peak = np.abs(dq).max()
-            if peak > self._max_step:
-                dq *= self._max_step / peak
+            if peak > cap:
+                dq *= cap / peak
             q = np.clip(q + dq, self.lower_rad, self.upper_rad)
         p_h, R_p, _ = self.forward(q)
         pos_err = float(np.linalg.norm(target - p_h))
-        rot_err = 0.0 if R_target is None else float(np.linalg.norm(_rotvec(R_target @ R_p.T)))
+        rot_err = 0.0 if R_target is None else float(np.linalg.norm(rotvec(R_target @ R_p.T)))
         return ArmIkResult(q, pos_err, rot_err)
 
 
-def _rotvec(R: np.ndarray) -> np.ndarray:
+def rotvec(R: np.ndarray) -> np.ndarray:
     """Rotation vector (axis · angle [rad]) of rotation matrix ``R``, angle < π."""
     cos = np.clip((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5, -1.0, 1.0)
     angle = np.arccos(cos)

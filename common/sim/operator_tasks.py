@@ -28,6 +28,7 @@ __all__ = [
     "CloseHand",
     "Engage",
     "Hold",
+    "MatchRobot",
     "MoveBy",
     "ObjectInfo",
     "Posture",
@@ -39,6 +40,7 @@ __all__ = [
 ]
 
 TargetFn = Callable[[SimOperator, Observation], np.ndarray | None]
+FrameFn = Callable[[SimOperator, Observation], np.ndarray | None]  # wanted palm frame (3×3)
 
 
 def _min_jerk(s: float) -> float:
@@ -118,6 +120,42 @@ class WaitFor(Step):
         return False if self.timed_out(obs) else None
 
 
+class MatchRobot(Step):
+    """Before engaging, get the own hand ready for the motion ahead, as a person does.
+
+    Turn it to look like the robot hand (as mapped): with a relative orientation mapping,
+    hand turns then feel natural. Place it so that the planned robot motion (``plan``: the
+    first goal of the task) maps to a hand path centred on the comfortable ready position,
+    rather than one that runs out of arm's reach.
+    """
+
+    def __init__(self, name: str = "match_robot", plan: TargetFn | None = None,
+                 tol_m: float = 0.01, tol_rad: float = 0.15, timeout_s: float = 6.0) -> None:
+        super().__init__(name, timeout_s)
+        self.plan = plan
+        self.tol_m, self.tol_rad = tol_m, tol_rad
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        op.arm_in_cartesian = False
+        centre = op.hand_pos_body_m()
+        self.pos_m = centre
+        goal = None if self.plan is None or obs.hand_pos_m is None else self.plan(op, obs)
+        if goal is not None:
+            self.pos_m = op.clamp_reach(centre - 0.5 * (op.M_inv @ (goal - obs.hand_pos_m)),
+                                        margin=0.85)
+        self.quat = None if obs.hand_rot is None else op.palm_quat_for_robot_frame(obs.hand_rot)
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        res = op.ik.solve(op.q7, self.pos_m, self.quat, iterations=2,
+                          max_step_rad=0.5 * op.params.joint_speed_rad_s * max(dt, 1e-3))
+        op.q7 = res.q7_rad
+        if res.pos_err_m < self.tol_m and res.rot_err_rad < self.tol_rad and \
+                self.elapsed_s(obs) > 0.5:
+            return True
+        return True if self.timed_out(obs) else None  # close enough: the servo corrects
+
+
 class Engage(Step):
     """Engage the arm clutch at the current posture and hold still while the mapper latches."""
 
@@ -146,14 +184,20 @@ class Reach(Step):
     """
 
     def __init__(self, name: str, target: TargetFn, tol_m: float = 0.01, settle_s: float = 0.3,
-                 timeout_s: float = 15.0, track: bool = False) -> None:
+                 timeout_s: float = 15.0, track: bool = False,
+                 orient: FrameFn | None = None) -> None:
         super().__init__(name, timeout_s)
         self.target, self.tol_m, self.settle_s, self.track = target, tol_m, settle_s, track
+        self.orient = orient
         self._inside_since: float | None = None
 
     def start(self, op: SimOperator, obs: Observation) -> None:
         super().start(op, obs)
         self._inside_since = None
+        if self.orient is not None:
+            frame = self.orient(op, obs)
+            if frame is not None:
+                op.robot_rot_target = frame
         goal = self.target(op, obs)
         if goal is not None:
             op.robot_target_m = np.asarray(goal, float)
@@ -297,23 +341,45 @@ OBJECTS: dict[str, ObjectInfo] = {
 ROBOT_TO_HUMAN_SCALE = 1.0 / 1.5  # the robot hand is about 1.5× a human hand (eq 2's α)
 
 
-def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02) -> TargetFn:
+def side_grasp_frame(name: str) -> FrameFn:
+    """Palm frame for grasping upright object ``name`` from the side, like a handshake.
+
+    Fingers horizontal along the line from the robot base to the object, thumb up, so the
+    palm faces the object's left (seen from the base) and the fingers wrap around it.
+    """
+
+    def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
+        pose = obs.objects.get(name)
+        if pose is None:
+            return None
+        phi = float(np.arctan2(pose[1], pose[0]))
+        x = np.array([np.cos(phi), np.sin(phi), 0.0])
+        y = np.array([0.0, 0.0, 1.0])
+        return np.stack([x, y, np.cross(x, y)], axis=1)
+
+    return frame
+
+
+def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02,
+                 frame_fn: FrameFn | None = None) -> TargetFn:
     """Palm-centre target beside object ``name``: the palm facing it, ``standoff_m`` away.
 
     The palm faces its frame's −z, so the palm centre goes on the object's +z_palm side; it
     is shifted back along the fingers by ``lead_m`` so the object sits under the fingers'
-    proximal links, where a power grasp wraps.
+    proximal links, where a power grasp wraps. The frame is ``frame_fn``'s (the wanted
+    grasp orientation) or, without one, the robot palm's as seen when the step starts.
     """
     info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
-    frame: dict[str, np.ndarray] = {}
+    memo: dict[str, np.ndarray] = {}
 
     def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
         pose = obs.objects.get(name)
         if pose is None or obs.hand_rot is None:
             return None
-        if "rot" not in frame:  # the approach direction a person picks once, at the start
-            frame["rot"] = obs.hand_rot.copy()
-        R = frame["rot"]
+        if "rot" not in memo:  # the approach direction a person picks once, at the start
+            wanted = None if frame_fn is None else frame_fn(op, obs)
+            memo["rot"] = obs.hand_rot.copy() if wanted is None else wanted
+        R = memo["rot"]
         dorsal, fingers = R[:, 2], R[:, 0]
         centre = np.asarray(pose[:3], float) + np.array([0.0, 0.0, info.grasp_height_m])
         return centre + dorsal * (info.half_width_m + standoff_m) - fingers * lead_m
@@ -344,12 +410,14 @@ def _robot_running(obs: Observation) -> bool:
     return obs.robot_mode in ("armed", "running") and obs.hand_pos_m is not None
 
 
-def calibration_steps(params: OperatorParams, hand: HandModel) -> list[Step]:
+def calibration_steps(params: OperatorParams, hand: HandModel,
+                      plan: TargetFn | None = None) -> list[Step]:
     """The operator's calibration routine, then the working posture and clutch engage.
 
     IMU calibration pose (arm hanging, palm toward the body), then the glove's flat-hand and
     fist poses, each held for ``calibration_hold_s`` with the calibrate call half-way
-    through, so the mapper averages readings taken in the pose.
+    through, so the mapper averages readings taken in the pose. ``plan`` is the task's first
+    robot-hand goal, which the operator prepares its posture for (:class:`MatchRobot`).
     """
     hold = params.calibration_hold_s
     q7_zero = np.zeros(7)
@@ -363,6 +431,7 @@ def calibration_steps(params: OperatorParams, hand: HandModel) -> list[Step]:
                 Event("calibrate", {"what": "glove", "pose": "fist"}), 0.5 * hold),
         Posture("ready", READY_POSE_RAD, open_hand, 2.0, 0.3),
         WaitFor("wait_robot", _robot_running, timeout_s=params.robot_wait_s),
+        MatchRobot(plan=plan),
         Engage(),
     ]
 
@@ -372,11 +441,15 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
     d_human = info.diameter_m * ROBOT_TO_HUMAN_SCALE
     preshape = hand.power_grasp(min(0.15, max(0.09, 1.6 * d_human)))
     preshape[4:] *= 0.35  # fingers mostly open; the thumb already abducted to the far side
+    preshape[:4] *= 0.6  # thumb part-way: it must not hit the object on the way in
     grasp = hand.power_grasp(max(0.01, 0.55 * d_human))  # tighter than the object: squeeze
+    frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
-        Reach("approach", _grasp_point(name, 0.08), tol_m=0.02, settle_s=0.2, timeout_s=20.0),
-        Reach("reach", _grasp_point(name, 0.012), tol_m=0.012, settle_s=0.4, timeout_s=15.0),
+        Reach("approach", _grasp_point(name, 0.08, frame_fn=frame), tol_m=0.02, settle_s=0.2,
+              timeout_s=25.0, orient=frame),
+        Reach("reach", _grasp_point(name, 0.012, frame_fn=frame), tol_m=0.012, settle_s=0.4,
+              timeout_s=15.0),
         CloseHand("grasp", grasp, duration_s=1.8),
         Hold("settle_grip", 0.4),
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0),
@@ -448,4 +521,7 @@ def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: fl
     else:
         raise KeyError(f"unknown operator task {task!r}; tasks: {', '.join(TASK_NAMES)} "
                        "(or grasp_<object name on robot/scene>)")
-    return (calibration_steps(params, hand) if calibrate else []) + body
+    if not calibrate:
+        return body
+    first = next((step.target for step in body if isinstance(step, Reach)), None)
+    return calibration_steps(params, hand, first) + body

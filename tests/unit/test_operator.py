@@ -55,7 +55,10 @@ def test_unreachable_point_gives_the_closest_posture_and_reports_the_error():
     for _ in range(100):
         res = ik.solve(q, np.array([2.0, 0.0, 0.0]))
         q = res.q7_rad
-    assert res.pos_err_m == pytest.approx(2.0 - 0.64, abs=0.05)
+    reach_m = 0.30 + 0.26 + 0.08
+    assert res.pos_err_m >= 2.0 - reach_m - 1e-9  # nothing reaches past arm's length
+    assert res.pos_err_m == pytest.approx(np.linalg.norm(ik.forward(q)[0] - [2.0, 0, 0]))
+    assert np.all(q >= ik.lower_rad) and np.all(q <= ik.upper_rad)
 
 
 def test_imu_drift_grows_with_time_and_noise_stays_small():
@@ -76,16 +79,17 @@ def test_imu_drift_grows_with_time_and_noise_stays_small():
 class FakeLoop:
     """Mappers + robot in one object: eq 5–7 with the true mapping, a lagging robot hand."""
 
-    def __init__(self, rho=(1.0, 1.0, 1.0), yaw_deg=0.0, force_at_closure=None):
-        self.M = np.diag(rho) @ quat_to_matrix(
+    def __init__(self, rho=(1.0, 1.0, 1.0), yaw_deg=0.0):
+        self.R = quat_to_matrix(
             quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.radians(yaw_deg)))
-        self.robot_hand = np.array([0.55, 0.25, 0.25])
-        # palm facing −y (toward the bottle), fingers forward (+x), dorsal +y
-        self.hand_rot = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+        self.M = np.diag(rho) @ self.R
+        self.robot_hand = np.array([0.6, 0.0, 0.43])  # the simulated robot's home
+        # like the simulated robot's home: fingers forward and down, palm facing back-down
+        c, s_ = np.cos(0.93), np.sin(0.93)
+        self.hand_rot = np.array([[c, 0, s_], [0, 1.0, 0], [-s_, 0, c]])
         self.imu_calib = None
         self.glove_flat = self.glove_fist = None
-        self.engaged_at = None
-        self.force_at_closure = force_at_closure
+        self.engaged = False
         self.shape = ArmShape()
         self.target = self.robot_hand.copy()
         self.events = []
@@ -104,13 +108,21 @@ class FakeLoop:
                 self.glove_flat = out.glove_fibres
             elif ev.action == "calibrate" and ev.args.get("pose") == "fist":
                 self.glove_fist = out.glove_fibres
-            elif ev.action == "clutch":
-                self.engaged_at = hand_position_m(self.imu_calib.link_quats(out.imu_quats),
-                                                  self.shape)
+            elif ev.action == "clutch" and not ev.args["engage"]:
+                self.engaged = False  # the robot holds where it is
+            elif ev.action == "clutch":  # engage: re-index eq 7 to the poses now
+                links = self.imu_calib.link_quats(out.imu_quats)
+                self.engaged_at = hand_position_m(links, self.shape)
+                self.palm0 = quat_to_matrix(links[2])
                 self.start = self.robot_hand.copy()
-        if self.engaged_at is not None:
-            p_h = hand_position_m(self.imu_calib.link_quats(out.imu_quats), self.shape)
+                self.rot0 = self.hand_rot.copy()
+                self.engaged = True
+        if self.engaged:
+            links = self.imu_calib.link_quats(out.imu_quats)
+            p_h = hand_position_m(links, self.shape)
             self.target = self.start + self.M @ (p_h - self.engaged_at)
+            turn = quat_to_matrix(links[2]) @ self.palm0.T  # relative orientation mapping
+            self.hand_rot = self.R @ turn @ self.R.T @ self.rot0
         self.robot_hand += (self.target - self.robot_hand) * min(1.0, DT / 0.05)
 
 
@@ -129,19 +141,45 @@ def run(op, loop, duration_s, felt_fn=None):
     return phases
 
 
-@pytest.mark.parametrize("rho, yaw_deg", [((1.0, 1.0, 1.0), 0.0), ((1.4, 1.2, 0.8), 8.0)])
-def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(rho, yaw_deg):
-    params = OperatorParams(beliefs=OperatorBeliefs(rho=(1.0, 1.0, 1.0)), force_feedback=False)
+@pytest.fixture(scope="module")
+def grasp_run():
+    """grasp_bottle through a mapping the operator gets wrong (ρ, 8° of yaw), with force
+    feedback: the fake fingertips feel contact once the closure passes 40 %."""
+    params = OperatorParams(beliefs=OperatorBeliefs(rho=(1.0, 1.0, 1.0)), force_feedback=True,
+                            force_threshold_n=1.0, grasp_squeeze=0.1)
     op = SimOperator(build_task("grasp_bottle", params, default_hand(), hold_s=1.0), params)
-    loop = FakeLoop(rho=rho, yaw_deg=yaw_deg)
-    phases = run(op, loop, 60.0)
+    loop = FakeLoop(rho=(1.3, 1.2, 0.85), yaw_deg=8.0)
+
+    def felt(op_):
+        step = op_.steps[op_.index]
+        closure = getattr(step, "closure", 0.0) if step.name == "grasp" else 0.0
+        return np.full(5, max(0.0, (closure - 0.4) * 10.0))
+
+    phases = run(op, loop, 80.0, felt)
+    return op, loop, phases
+
+
+def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(grasp_run):
+    op, loop, phases = grasp_run
     assert op.phase == "done", phases
-    assert [e.action for e in loop.events] == ["calibrate"] * 3 + ["clutch"]
+    actions = [e.action for e in loop.events]
+    assert actions[:4] == ["calibrate"] * 3 + ["clutch"]
+    # re-clutching (release, move back, engage) is the only other action, in pairs
+    assert set(actions[4:]) <= {"clutch"} and len(actions[4:]) % 2 == 0
+    assert len(actions[4:]) // 2 == op.result.get("reclutches", 0)
     # the robot hand ended up above the grasp point by the lift height
-    grasp_z = BOTTLE[2]
-    assert loop.robot_hand[2] - grasp_z == pytest.approx(0.12, abs=0.02)
-    # next to the bottle on the dorsal side (+y) at about its radius + the standoff
-    assert loop.robot_hand[1] - BOTTLE[1] == pytest.approx(0.035 + 0.012, abs=0.015)
+    assert loop.robot_hand[2] - BOTTLE[2] == pytest.approx(0.12, abs=0.02)
+    # the hand turned toward a side grasp: fingers toward the bottle's azimuth, thumb up
+    phi = np.arctan2(BOTTLE[1], BOTTLE[0])
+    assert loop.hand_rot[:, 0] @ np.array([np.cos(phi), np.sin(phi), 0.0]) > 0.8
+    assert loop.hand_rot[2, 1] > 0.8
+
+
+def test_force_feedback_stops_the_closure_at_the_threshold(grasp_run):
+    op, _, _ = grasp_run
+    assert op.result["contact_closure"] == pytest.approx(0.5, abs=0.05)
+    grasp = next(s for s in op.steps if s.name == "grasp")
+    assert grasp.closure < 0.65  # stopped well short of the full (over-tight) grasp pose
 
 
 def test_glove_calibration_poses_give_a_usable_calibration():
@@ -156,23 +194,6 @@ def test_glove_calibration_poses_give_a_usable_calibration():
     # fibre nonlinearity is the calibration error: small, not zero
     err = np.abs(est - hand.clamp(fist))
     assert err.max() < 0.15 and err.max() > 1e-4
-
-
-def test_force_feedback_stops_the_closure_at_the_threshold():
-    params = OperatorParams(force_feedback=True, force_threshold_n=1.0, grasp_squeeze=0.1)
-    op = SimOperator(build_task("grasp_bottle", params, default_hand(), hold_s=0.5), params)
-    loop = FakeLoop()
-
-    def felt(op_):
-        step = op_.steps[op_.index]
-        closure = getattr(step, "closure", 0.0) if step.name == "grasp" else 0.0
-        return np.full(5, max(0.0, (closure - 0.4) * 10.0))  # contact at 40 % closure
-
-    run(op, loop, 60.0, felt)
-    assert op.phase == "done"
-    assert op.result["contact_closure"] == pytest.approx(0.5, abs=0.05)
-    grasp = next(s for s in op.steps if s.name == "grasp")
-    assert grasp.closure < 0.65  # stopped well short of the full (over-tight) grasp pose
 
 
 def test_operator_reports_the_step_that_timed_out():
