@@ -1,0 +1,73 @@
+"""The paper's simulation experiments: statistics, grasp-trial physics, the benchmark's output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.experiments.stats import wilson
+from common.sim.grasp_trials import GRASP_SPECS, GraspTrialRunner, human_grasp_frame
+
+
+def test_wilson_interval_matches_textbook_values():
+    r = wilson(18, 20)
+    assert r.rate == pytest.approx(0.9)
+    assert (r.low, r.high) == pytest.approx((0.6990, 0.9721), abs=1e-4)
+    zero = wilson(0, 20)
+    assert zero.low == 0.0 and zero.high == pytest.approx(0.1611, abs=1e-4)
+    assert wilson(0, 0).rate is None
+    with pytest.raises(ValueError):
+        wilson(3, 2)
+
+
+def test_same_seed_gives_every_mode_the_same_human_motion_and_object_pose():
+    runner = GraspTrialRunner()
+    a, b = runner.draw(GRASP_SPECS["bottle"], 4), runner.draw(GRASP_SPECS["bottle"], 4)
+    np.testing.assert_array_equal(a["motion"].q20_rad, b["motion"].q20_rad)
+    np.testing.assert_array_equal(a["obj_xy"], b["obj_xy"])
+    c = runner.draw(GRASP_SPECS["bottle"], 5)
+    assert not np.allclose(a["obj_xy"], c["obj_xy"])  # the seed does vary the trial
+
+
+def test_pinch_grasp_point_lies_between_the_thumb_and_finger_pads():
+    from common.human.hand import default_hand
+
+    hand = default_hand()
+    point, direction = human_grasp_frame(hand, GRASP_SPECS["red_block"])
+    assert np.linalg.norm(direction) == pytest.approx(1.0)
+    assert point[2] < 0.0  # on the palm side of the hand
+    assert 0.05 < point[0] < 0.2  # in front of the palm, within finger reach
+
+
+def test_open_hand_lifts_nothing_but_a_closed_grasp_lifts_and_holds():
+    runner = GraspTrialRunner()
+    open_res = runner.run("red_block", "hybrid", 0, open_hand=True)
+    assert not open_res.success
+    assert open_res.max_lift_m < 0.01  # the arm rose 10 cm; the object stayed on the table
+    closed = runner.run("red_block", "hybrid", 0)
+    assert closed.success, closed
+    assert closed.hold_s >= 5.0 and closed.max_lift_m >= 0.05
+
+
+def test_quick_bench_prints_one_json_object_with_the_schema(tmp_path, capsys):
+    from benchmarks.experiments import main
+
+    md = tmp_path / "experiments.md"
+    rc = main(["--quick", "--figure", "6", "--objects", "red_block", "--no-images",
+               "--no-progress", "--jobs", "1", "--markdown", str(md), "--json"])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    for key in ("hybrid_precision", "hybrid_power", "direct_joint_precision",
+                "direct_joint_power", "direct_cartesian_precision", "direct_cartesian_power",
+                "rigid", "stack", "nonrigid"):
+        assert key in report["success_rate"] and key in report["ci95"]
+        assert key in report["trials"]
+    assert "deformation_with_feedback" in report and "deformation_without_feedback" in report
+    assert report["trials"]["hybrid_precision"] == 1
+    assert report["trials"]["hybrid_power"] == 0 and report["success_rate"]["hybrid_power"] is None
+    assert report["n_trials"] == 3
+    lo, hi = report["ci95"]["hybrid_precision"]
+    assert 0.0 <= lo <= report["success_rate"]["hybrid_precision"] <= hi <= 1.0
+    assert "| hybrid / precision |" in md.read_text()
