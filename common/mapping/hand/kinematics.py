@@ -52,6 +52,31 @@ def _single_dof_joint_names(model: pin.Model) -> list[str]:
     return names
 
 
+def _frame_translation_view(model: pin.Model, data: pin.Data) -> np.ndarray | None:
+    """A live (nframes, 3) numpy view of every ``data.oMf[i].translation``, or None.
+
+    Pinocchio keeps ``oMf`` in one aligned std::vector and eigenpy hands out views into it,
+    so one strided view reads all frame positions in a single numpy call instead of one
+    Python call per frame. The layout is checked here (after an FK at a random q); if it
+    is not what this expects, callers fall back to reading frame by frame.
+    """
+    n = model.nframes
+    if n < 2:
+        return None
+    first = data.oMf[0].translation
+    addr = [data.oMf[i].translation.__array_interface__["data"][0] for i in range(n)]
+    stride = addr[1] - addr[0]
+    if any(b - a != stride for a, b in zip(addr[:-1], addr[1:], strict=True)):
+        return None
+    view = np.lib.stride_tricks.as_strided(first, shape=(n, 3),
+                                           strides=(stride, first.strides[0]), writeable=False)
+    q = pin.randomConfiguration(model) if np.all(np.isfinite(model.upperPositionLimit)) \
+        else pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q)
+    expected = np.array([data.oMf[i].translation for i in range(n)])
+    return view if np.array_equal(view, expected) else None
+
+
 class HandKinematics:
     """Point positions and point-loss gradients of a robot hand over its free joints."""
 
@@ -174,6 +199,8 @@ class HandKinematics:
                 if jid > 0:
                     self.support_mask[k, self.model.joints[jid].idx_v] = 1.0
         self.data = self.model.createData()
+        self._frame_ids_arr = np.asarray(self._frame_ids, dtype=int)
+        self._oMf_translation = _frame_translation_view(self.model, self.data)
         self.n_points = len(points)
         # Preallocated buffers reused by every evaluation.
         self.q_rad = self.c_rad.copy()
@@ -222,11 +249,13 @@ class HandKinematics:
         else:
             pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        oMf = self.data.oMf
-        pos = self.pos_m
-        for k, fid in enumerate(self._frame_ids):
-            pos[k] = oMf[fid].translation
-        return pos
+        if self._oMf_translation is not None:
+            np.take(self._oMf_translation, self._frame_ids_arr, axis=0, out=self.pos_m)
+        else:
+            oMf = self.data.oMf
+            for k, fid in enumerate(self._frame_ids):
+                self.pos_m[k] = oMf[fid].translation
+        return self.pos_m
 
     def point_grad_to_q(self, force: np.ndarray) -> np.ndarray:
         """Gradient over q of a loss whose gradient over the point positions is ``force`` (K, 3).
