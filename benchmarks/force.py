@@ -86,18 +86,33 @@ class ForceChain:
 
     def __enter__(self) -> ForceChain:
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        repo = str(Path(__file__).resolve().parents[1])
-        env = dict(os.environ, PYTHONPATH=repo + os.pathsep + os.environ.get("PYTHONPATH", ""))
         try:
-            for name, argv in self.commands.items():
-                err = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 (child owns it)
-                self.procs[name] = subprocess.Popen(self._wrap(argv), stdout=subprocess.DEVNULL,
-                                                    stderr=err, env=env, cwd=repo)
-                err.close()
+            for name in self.commands:
+                self._spawn(name)
         except Exception:
             self.stop()
             raise
         return self
+
+    def _spawn(self, name: str) -> None:
+        repo = str(Path(__file__).resolve().parents[1])
+        env = dict(os.environ, PYTHONPATH=repo + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        with open(self.log_dir / f"{name}.log", "ab") as err:
+            self.procs[name] = subprocess.Popen(self._wrap(self.commands[name]),
+                                                stdout=subprocess.DEVNULL, stderr=err, env=env,
+                                                cwd=repo)
+
+    def restart(self, name: str, sets: Sequence[str] = ()) -> None:
+        """Stop one process and start it again with extra ``--set`` overrides (services)."""
+        proc = self.procs.pop(name)
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(2)
+        self.commands[name] = [*self.commands[name], *_sets(sets)]
+        self._spawn(name)
 
     def __exit__(self, *exc: object) -> None:
         self.stop()

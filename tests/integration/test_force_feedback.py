@@ -75,15 +75,16 @@ class Agent:
         return self.split(self.call("frames", clear=clear))[0]
 
     @staticmethod
-    def split(raw) -> tuple[list[tuple[float, np.ndarray]], list[float]]:
-        """(commands as (t_s, forces [N]), times of EXO_STATUS heartbeats [s])."""
+    def split(raw) -> tuple[list[tuple[float, np.ndarray]], list[tuple[float, np.ndarray]]]:
+        """(commands, heartbeats): (t_s, commanded forces [N]) and (t_s, measured forces [N])."""
         commands, heartbeats = [], []
         for t, frame_id, data in raw:
             if frame_id == CMD.frame_id:
                 d = CMD.decode(bytes.fromhex(data))
                 commands.append((t, np.array([d[f"{tip}_Force_Cmd"] for tip in TIPS])))
             elif frame_id == STATUS.frame_id:
-                heartbeats.append(t)
+                d = STATUS.decode(bytes.fromhex(data))
+                heartbeats.append((t, np.array([d[f"{tip}_Force_Meas"] for tip in TIPS])))
         return commands, heartbeats
 
     def close(self) -> None:
@@ -170,9 +171,13 @@ def test_force_arrives_on_can_as_eq9_value(rig):
     chain, agent = rig
     magnitudes = np.array([0.3, 1.0, 2.0, 4.0, 8.0])
     tail = settle(agent, forces_along(magnitudes))
+    time.sleep(0.05)
+    _, heartbeats = agent.split(agent.call("frames", clear=True))
     agent.call("stop_stream")
     assert_steady_at(tail, eq9(magnitudes))
     np.testing.assert_allclose(agent.call("feedback"), eq9(magnitudes), rtol=1e-9)
+    # the simulated exoskeleton applies it (its heartbeat reports 0.01 N steps, 20 ms lag)
+    assert any(np.allclose(m, eq9(magnitudes), atol=0.006) for _, m in heartbeats), heartbeats
 
 
 def test_forces_beyond_law_range_never_exceed_limit(rig):
@@ -225,7 +230,7 @@ def test_silent_device_drives_zero_force_and_fault_within_heartbeat_timeout(rig)
     finally:
         chain.signal("device", signal.SIGUSR1)  # speak again
     assert heartbeats, "the device sent heartbeats before it fell silent"
-    t_last_heartbeat = heartbeats[-1]
+    t_last_heartbeat = heartbeats[-1][0]
     late = [c for t, c in frames if t > t_last_heartbeat + HEARTBEAT_TIMEOUT_S + SCHED_SLACK_S]
     assert late, "the driver must keep sending (zero) commands"
     assert all(np.all(c == 0.0) for c in late)
@@ -245,8 +250,9 @@ def test_feedback_stops_then_zero_force(rig):
     late = [c for t, c in frames if t > t0 + FEEDBACK_TIMEOUT_S + SCHED_SLACK_S]
     assert late and all(np.all(c == 0.0) for c in late)
     assert agent.call("feedback") == [0.0] * 5  # force_mapper's one zero on stale input
-    status = agent.call("metrics", service="exoskeleton_driver")["values"]
-    assert status["state"] == "feedback_stale"
+    # That zero is itself fresh feedback for a moment; then the driver's watchdog trips.
+    wait_for(lambda: agent.call("metrics", service="exoskeleton_driver")["values"]["state"]
+             == "feedback_stale", timeout_s=5)
 
 
 def test_device_fault_latches_zero_until_cleared(rig):
@@ -266,27 +272,19 @@ def test_device_fault_latches_zero_until_cleared(rig):
     agent.call("stop_stream")
 
 
-def test_driver_clamps_an_aggressive_law_to_the_exoskeleton_limit(netns, tmp_path):
+def test_driver_clamps_an_aggressive_law_to_the_exoskeleton_limit(rig):
     # sigma = 10 N puts eq 9's range far above 6.5 N: only the clamps stand between.
-    # Its own namespace: the module's chain holds the mesh ports and the bus of `netns`.
-    with MulticastNetns(prefix="test-force") as own:
-        _aggressive_law(own, tmp_path)
-
-
-def _aggressive_law(ns: MulticastNetns, tmp_path: Path) -> None:
-    chain, agent = _start(ns, tmp_path, driver_sets=DRIVER_SETS,
-                          mapper_sets=[*MAPPER_SETS, "force_law.sigma_n=10.0"])
+    # Runs last: it restarts force_mapper with that law.
+    chain, agent = rig
+    magnitudes = np.array([0.5, 1.0, 3.0, 50.0, 1000.0])
+    chain.restart("force_mapper", ["force_law.sigma_n=10.0"])
+    agent.call("stream", forces_n=forces_along(magnitudes), rate_hz=200)
     try:
-        agent.call("stream", forces_n=forces_along([0.5, 1.0, 3.0, 50.0, 1000.0]), rate_hz=200)
         wait_for(lambda: any(c.max() > 6.0 for _, c in agent.commands(clear=False)),
                  timeout_s=30)
         time.sleep(0.3)
         frames = agent.commands()
-        agent.call("stop_stream")
     finally:
-        agent.close()
-        chain.stop()
+        agent.call("stop_stream")
     assert max(c.max() for _, c in frames) <= 6.5
-    expected = np.clip(10.0 * (1 - np.exp(-0.5 * np.array([0.5, 1.0, 3.0, 50.0, 1000.0]))),
-                       0, 6.5)
-    assert_steady_at(frames, expected)
+    assert_steady_at(frames, np.clip(10.0 * (1 - np.exp(-0.5 * magnitudes)), 0, 6.5))
