@@ -359,13 +359,11 @@ def _stage_times(session, wait_s: float = 1.5) -> dict[str, float]:
 
 
 def _sleep_until(t_mono: float) -> None:
-    # sleep most of the way, spin the last 0.2 ms: time.sleep overshoots by ~0.1 ms
-    while True:
-        left = t_mono - time.monotonic()
-        if left <= 0:
-            return
-        if left > 0.0003:
-            time.sleep(left - 0.0002)
+    # No spinning: on a 2-core machine a spin steals the CPU the chain needs. The sleep's
+    # overshoot only jitters the schedule; each latency is timed from its own publish.
+    left = t_mono - time.monotonic()
+    if left > 0:
+        time.sleep(left)
 
 
 # ----------------------------------------------------------------- entry points
