@@ -55,6 +55,7 @@ class ForceMapperService(Service):
     def tick(self, now_s: float) -> None:
         if not self._stale_zero_sent and self.mapper.is_stale(now_s):
             self._feedback.forces_n[:] = 0.0
+            self._feedback.src_t_ns = 0  # derived from no sample: the publisher stamps it
             self.pub.put(self._feedback)
             self.node.metrics.inc("stale")
             self._stale_zero_sent = True
