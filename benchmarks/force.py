@@ -315,9 +315,11 @@ def _measure(args: argparse.Namespace) -> dict:
         "matched": int(len(matched)),
         "lost": int(n - len(matched)),
         "p50_ms": float(np.percentile(matched, 50)),
+        "p90_ms": float(np.percentile(matched, 90)),
         "p99_ms": float(np.percentile(matched, 99)),
         "max_ms": float(matched.max()),
         "raw_hop_p50_ms": float(np.percentile(raw, 50)) if len(raw) else float("nan"),
+        "raw_hop_p90_ms": float(np.percentile(raw, 90)) if len(raw) else float("nan"),
         "raw_hop_p99_ms": float(np.percentile(raw, 99)) if len(raw) else float("nan"),
         "can_frames": int(frames_seen[0]),
         "stage_p50_ms": stages,
@@ -420,11 +422,11 @@ def format_table(r: dict) -> str:
         f"force feedback latency at {r['rate_hz']:.0f} Hz, {r['samples']} samples "
         f"({r['matched']} matched, {r['lost']} lost)",
         f"  path: {r['path']}",
-        f"  {'':<28}{'p50 [ms]':>10}{'p99 [ms]':>10}",
-        f"  {'publish -> CAN frame':<28}{r['p50_ms']:>10.3f}{r['p99_ms']:>10.3f}"
-        f"   max {r['max_ms']:.3f} ms",
+        f"  {'':<28}{'p50 [ms]':>10}{'p90 [ms]':>10}{'p99 [ms]':>10}",
+        f"  {'publish -> CAN frame':<28}{r['p50_ms']:>10.3f}{r['p90_ms']:>10.3f}"
+        f"{r['p99_ms']:>10.3f}   max {r['max_ms']:.3f} ms",
         f"  {'raw zenoh hop (one way)':<28}{r['raw_hop_p50_ms']:>10.3f}"
-        f"{r['raw_hop_p99_ms']:>10.3f}",
+        f"{r['raw_hop_p90_ms']:>10.3f}{r['raw_hop_p99_ms']:>10.3f}",
         "  stage p50 [ms]: " + ", ".join(f"{k} {v:.3f}" for k, v in r["stage_p50_ms"].items()),
         f"  goal p99 <= {r['goal_p99_ms']} ms: "
         f"{'met' if r['p99_ms'] <= r['goal_p99_ms'] else 'NOT met'}"
