@@ -107,6 +107,7 @@ class ExoDriver:
         self.state = DriverState.WAITING
         self.counters = DriverCounters()
         self.on_state_change: Callable[[DriverState, DriverState], None] | None = None
+        self._logged_transitions: set[tuple[DriverState, DriverState]] = set()
         # Some backends cannot filter; decode() ignores foreign ids anyway.
         with contextlib.suppress(NotImplementedError, can.CanError):
             bus.set_filters(
@@ -270,7 +271,14 @@ class ExoDriver:
             self._limiter.reset()  # zero at once, ramp up again when ACTIVE returns
         if new.is_fault:
             self.counters.fault_entries += 1
-        log.info("exoskeleton driver: %s -> %s", old.value, new.value)
+        # Once per kind of transition: a watchdog flapping on a loaded host must not flood the
+        # log (every transition is counted in `counters` and the service's metrics).
+        kind = (old, new)
+        if kind not in self._logged_transitions:
+            self._logged_transitions.add(kind)
+            level = logging.WARNING if new.is_fault and old is DriverState.ACTIVE else logging.INFO
+            log.log(level, "exoskeleton driver: %s -> %s (logged once; counted from now on)",
+                    old.value, new.value)
         if self.on_state_change is not None:
             self.on_state_change(old, new)
         return True
