@@ -114,14 +114,15 @@ _THUMB_REST_ANGLE_RAD = math.radians(50.0)
 _THUMB_ROT_AXIS_PALM = (-1.0, 0.2, 0.0)
 
 # Servo parameters per joint group: kp [N m/rad], kv [N m s/rad], torque limit [N m],
-# armature [kg m^2], damping [N m s/rad].
+# armature [kg m^2], damping [N m s/rad]. Stiff enough that a 0.3 rad/s ramp lags by < 5 mrad
+# (a geared finger drive tracks tightly); grip force is bounded by the torque limit.
 _SERVO = {
-    "wrist": (60.0, 1.5, 15.0, 0.02, 0.5),
-    "palm": (10.0, 0.2, 3.0, 0.004, 0.05),
-    "thumb_cmc": (10.0, 0.2, 3.0, 0.003, 0.05),
-    "abd": (6.0, 0.12, 2.0, 0.002, 0.05),
-    "flex": (8.0, 0.15, 2.5, 0.002, 0.05),
-    "pip": (6.0, 0.12, 1.5, 0.0015, 0.05),
+    "wrist": (150.0, 3.0, 15.0, 0.02, 0.5),
+    "palm": (20.0, 0.3, 3.0, 0.004, 0.05),
+    "thumb_cmc": (20.0, 0.3, 3.0, 0.003, 0.05),
+    "abd": (15.0, 0.2, 2.0, 0.002, 0.05),
+    "flex": (20.0, 0.25, 2.5, 0.002, 0.05),
+    "pip": (15.0, 0.18, 1.5, 0.0015, 0.05),
     "dip": (0.0, 0.0, 0.0, 0.001, 0.02),
 }
 

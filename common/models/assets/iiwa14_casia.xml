@@ -231,26 +231,26 @@
     <position name="iiwa_joint_5" joint="iiwa_joint_5" kp="9600" kv="87.5" ctrlrange="-2.96705972839 2.96705972839" forcerange="-110 110" />
     <position name="iiwa_joint_6" joint="iiwa_joint_6" kp="6400" kv="55" ctrlrange="-2.09439510239 2.09439510239" forcerange="-40 40" />
     <position name="iiwa_joint_7" joint="iiwa_joint_7" kp="4000" kv="30" ctrlrange="-3.05432619099 3.05432619099" forcerange="-40 40" />
-    <position name="wrist_pitch" joint="wrist_pitch" kp="60" kv="1.5" ctrlrange="-1.05 1.05" forcerange="-15 15" />
-    <position name="wrist_yaw" joint="wrist_yaw" kp="60" kv="1.5" ctrlrange="-0.52 0.35" forcerange="-15 15" />
-    <position name="palm_ring" joint="palm_ring" kp="10" kv="0.2" ctrlrange="0 0.3" forcerange="-3 3" />
-    <position name="palm_little" joint="palm_little" kp="10" kv="0.2" ctrlrange="0 0.45" forcerange="-3 3" />
-    <position name="thumb_cmc_rot" joint="thumb_cmc_rot" kp="10" kv="0.2" ctrlrange="0 1.75" forcerange="-3 3" />
-    <position name="thumb_cmc_flex" joint="thumb_cmc_flex" kp="10" kv="0.2" ctrlrange="-0.3 1.05" forcerange="-3 3" />
-    <position name="thumb_mcp_abd" joint="thumb_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.35 0.35" forcerange="-2 2" />
-    <position name="thumb_mcp_flex" joint="thumb_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.2 1.1" forcerange="-2.5 2.5" />
-    <position name="thumb_ip" joint="thumb_ip" kp="6" kv="0.12" ctrlrange="-0.3 1.4" forcerange="-1.5 1.5" />
-    <position name="index_mcp_abd" joint="index_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.2 0.35" forcerange="-2 2" />
-    <position name="index_mcp_flex" joint="index_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
-    <position name="index_pip" joint="index_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
-    <position name="middle_mcp_abd" joint="middle_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.3 0.3" forcerange="-2 2" />
-    <position name="middle_mcp_flex" joint="middle_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
-    <position name="middle_pip" joint="middle_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
-    <position name="ring_mcp_abd" joint="ring_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.3 0.2" forcerange="-2 2" />
-    <position name="ring_mcp_flex" joint="ring_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
-    <position name="ring_pip" joint="ring_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
-    <position name="little_mcp_abd" joint="little_mcp_abd" kp="6" kv="0.12" ctrlrange="-0.4 0.2" forcerange="-2 2" />
-    <position name="little_mcp_flex" joint="little_mcp_flex" kp="8" kv="0.15" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
-    <position name="little_pip" joint="little_pip" kp="6" kv="0.12" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
+    <position name="wrist_pitch" joint="wrist_pitch" kp="150" kv="3" ctrlrange="-1.05 1.05" forcerange="-15 15" />
+    <position name="wrist_yaw" joint="wrist_yaw" kp="150" kv="3" ctrlrange="-0.52 0.35" forcerange="-15 15" />
+    <position name="palm_ring" joint="palm_ring" kp="20" kv="0.3" ctrlrange="0 0.3" forcerange="-3 3" />
+    <position name="palm_little" joint="palm_little" kp="20" kv="0.3" ctrlrange="0 0.45" forcerange="-3 3" />
+    <position name="thumb_cmc_rot" joint="thumb_cmc_rot" kp="20" kv="0.3" ctrlrange="0 1.75" forcerange="-3 3" />
+    <position name="thumb_cmc_flex" joint="thumb_cmc_flex" kp="20" kv="0.3" ctrlrange="-0.3 1.05" forcerange="-3 3" />
+    <position name="thumb_mcp_abd" joint="thumb_mcp_abd" kp="15" kv="0.2" ctrlrange="-0.35 0.35" forcerange="-2 2" />
+    <position name="thumb_mcp_flex" joint="thumb_mcp_flex" kp="20" kv="0.25" ctrlrange="-0.2 1.1" forcerange="-2.5 2.5" />
+    <position name="thumb_ip" joint="thumb_ip" kp="15" kv="0.18" ctrlrange="-0.3 1.4" forcerange="-1.5 1.5" />
+    <position name="index_mcp_abd" joint="index_mcp_abd" kp="15" kv="0.2" ctrlrange="-0.2 0.35" forcerange="-2 2" />
+    <position name="index_mcp_flex" joint="index_mcp_flex" kp="20" kv="0.25" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
+    <position name="index_pip" joint="index_pip" kp="15" kv="0.18" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
+    <position name="middle_mcp_abd" joint="middle_mcp_abd" kp="15" kv="0.2" ctrlrange="-0.3 0.3" forcerange="-2 2" />
+    <position name="middle_mcp_flex" joint="middle_mcp_flex" kp="20" kv="0.25" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
+    <position name="middle_pip" joint="middle_pip" kp="15" kv="0.18" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
+    <position name="ring_mcp_abd" joint="ring_mcp_abd" kp="15" kv="0.2" ctrlrange="-0.3 0.2" forcerange="-2 2" />
+    <position name="ring_mcp_flex" joint="ring_mcp_flex" kp="20" kv="0.25" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
+    <position name="ring_pip" joint="ring_pip" kp="15" kv="0.18" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
+    <position name="little_mcp_abd" joint="little_mcp_abd" kp="15" kv="0.2" ctrlrange="-0.4 0.2" forcerange="-2 2" />
+    <position name="little_mcp_flex" joint="little_mcp_flex" kp="20" kv="0.25" ctrlrange="-0.35 1.6" forcerange="-2.5 2.5" />
+    <position name="little_pip" joint="little_pip" kp="15" kv="0.18" ctrlrange="0 1.75" forcerange="-1.5 1.5" />
   </actuator>
 </mujoco>
