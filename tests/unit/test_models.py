@@ -449,3 +449,28 @@ def test_pinocchio_and_mujoco_dynamics_agree():
         g = pin.computeGeneralizedGravity(pm, pd, q_pin)[pi]
         np.testing.assert_allclose(g, md.qfrc_bias[di], atol=1e-9)
         np.testing.assert_allclose(md.qfrc_gravcomp[di], g, atol=1e-9)
+
+
+def test_hand_servos_follow_a_ramp_closely_and_stop_without_drift():
+    """Fingers follow a 0.3 rad/s closing ramp within 8 mrad; frozen at the measured angles
+    they settle within 4 mrad (what the driver's hold relies on)."""
+    m = models.load_hand_mujoco()
+    d = mujoco.MjData(m)
+    qi = models.mj_qpos_index(m, models.HAND_ACTUATOR_NAMES)
+    act = models.mj_actuator_index(m, models.HAND_ACTUATOR_NAMES)
+    rate = np.zeros(len(models.HAND_ACTUATOR_NAMES))
+    for f in casia_hand.FINGERS:
+        for j in ("mcp_flex", "pip"):
+            rate[models.HAND_ACTUATOR_NAMES.index(f"{f}_{j}")] = 0.3
+    dt = m.opt.timestep
+    for k in range(int(0.8 / dt)):
+        d.ctrl[act] = rate * k * dt
+        mujoco.mj_step(m, d)
+    assert np.abs(d.qpos[qi] - d.ctrl[act]).max() < 0.008
+    q_hold = d.qpos[qi].copy()
+    d.ctrl[act] = q_hold
+    drift = 0.0
+    for _ in range(int(0.6 / dt)):
+        mujoco.mj_step(m, d)
+        drift = max(drift, np.abs(d.qpos[qi] - q_hold).max())
+    assert drift < 0.004
