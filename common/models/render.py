@@ -20,7 +20,12 @@ IMAGE_W, IMAGE_H = 640, 480
 def _renderer(model, width: int, height: int):
     import mujoco
 
-    r = mujoco.Renderer(model, height, width)
+    try:
+        r = mujoco.Renderer(model, height, width)
+    except mujoco.FatalError as e:  # no GL platform picked when mujoco was first imported
+        raise RuntimeError(
+            "MuJoCo could not create an offscreen GL context; start Python with MUJOCO_GL=egl "
+            "(or MUJOCO_GL=osmesa with Debian's libosmesa6) in the environment") from e
     r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
     r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
     return r
