@@ -5,6 +5,8 @@ import uuid
 import can
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from common.can.exo_driver import DriverState, ExoDriver, ExoDriverParams
 from common.can.exoskeleton import ExoCodec, ExoState, FaultCode, ForceCommand
@@ -193,3 +195,34 @@ def test_device_zeroes_force_when_commands_stop():
         assert r.device.cmd_timeout and np.all(r.device.applied_n < 0.01)
     finally:
         r.close()
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 100.0), st.floats(1e-5, 0.02), st.booleans()),
+        min_size=1,
+        max_size=60,
+    )
+)
+def test_commands_never_exceed_limit_or_rate(steps):
+    """Any feedback sequence, any timing, heartbeats or not: the limits hold on every frame."""
+    bus = can.Bus(interface="virtual", channel=f"exo-{uuid.uuid4().hex}")
+    t = [0.0]
+    params = ExoDriverParams(max_rate_n_per_s=100.0)
+    driver = ExoDriver(bus, params, clock=lambda: t[0])
+    status = CODEC.encode_status(ExoState.ACTIVE, 0, np.zeros(5))
+    try:
+        last = np.zeros(5)
+        last_t = 0.0
+        for target, dt, heartbeat in steps:
+            t[0] += dt
+            if heartbeat:
+                driver.handle_frame(status)
+            sent = driver.set_target(np.array([target, target / 2, 0.0, 6.5, 100.0]))
+            assert np.all(sent <= 6.5) and np.all(sent >= 0.0)
+            if driver.state is DriverState.ACTIVE and np.any(sent > 0):
+                assert np.all(np.abs(sent - last) <= 100.0 * (t[0] - last_t) + 1e-9)
+            last, last_t = sent, t[0]
+    finally:
+        bus.shutdown()
