@@ -13,8 +13,8 @@ its own previous solution. The peer's defaults are Pinocchio's IK example values
     python -m benchmarks.arm --json      # or: teleop bench arm --json
 
 Times are wall clock per solve on a machine others may share: ``load_avg_1m`` is reported,
-and ``step_cpu_p*_ms`` (this thread's CPU time for a whole mapper step, eq 5–8) shows what
-the solve costs without preemption by other processes.
+and ``ik_cpu_p*_ms`` / ``step_cpu_p*_ms`` (this thread's CPU time for the IK solve / a whole
+mapper step, eq 5–8) show what they cost without preemption by other processes.
 """
 
 from __future__ import annotations
@@ -98,12 +98,14 @@ def _run_mapper(params: ArmMapperParams, arm_model, imu: np.ndarray, calib_imu: 
     mapper.calibrate(calib_imu)
     mapper.step(imu[0])
     mapper.engage(q_robot_rad=ROBOT_ENGAGE_Q_RAD)
-    out = {"t": [], "cpu": [], "pos": [], "rot": [], "targets": [], "status": [], "q": []}
+    out = {"t": [], "cpu": [], "ik_cpu": [], "pos": [], "rot": [], "targets": [], "status": [],
+           "q": []}  # fmt: skip
     q_start = mapper.q_rad.copy()
     for sample in imu:
         c0 = time.thread_time()
         r = mapper.step(sample)
         out["cpu"].append(time.thread_time() - c0)
+        out["ik_cpu"].append(mapper.ik.last_cpu_time_s)
         out["t"].append(r.solve_time_s)
         out["pos"].append(r.pos_err_m)
         out["rot"].append(r.rot_err_rad)
@@ -157,6 +159,8 @@ def run(argv: Sequence[str] = ()) -> dict:
         "frames": args.frames,
         "rate_hz": args.rate_hz,
         **_stats(ours["t"], ours["pos"], ours["rot"], ""),
+        "ik_cpu_p50_ms": float(np.percentile(ours["ik_cpu"], 50) * 1e3),
+        "ik_cpu_p99_ms": float(np.percentile(ours["ik_cpu"], 99) * 1e3),
         "step_cpu_p50_ms": float(np.percentile(ours["cpu"], 50) * 1e3),
         "step_cpu_p99_ms": float(np.percentile(ours["cpu"], 99) * 1e3),
         "status_ok": sum(s == "ok" for s in ours["status"]),
@@ -216,6 +220,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{result[prefix + 'ik_p99_ms']:>9.3f}"
                   f"{result[prefix + 'pos_err_mm_p99']:>12.4f}"
                   f"{result[prefix + 'rot_err_deg_p99']:>13.4f}")  # fmt: skip
+    print(f"ours, CPU time only: solve p50 {result['ik_cpu_p50_ms']:.3f} p99 "
+          f"{result['ik_cpu_p99_ms']:.3f} ms; whole step p50 {result['step_cpu_p50_ms']:.3f} "
+          f"p99 {result['step_cpu_p99_ms']:.3f} ms")  # fmt: skip
     print(f"speedup_p50 {result['speedup_p50']:.2f}x; status ok/clamped/unreachable "
           f"{result['status_ok']}/{result['status_clamped']}/{result['status_unreachable']}; "
           f"fallbacks {result['fallbacks']}; goals met: {result['goals_met']}")  # fmt: skip

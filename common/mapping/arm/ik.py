@@ -14,13 +14,14 @@ one FK pass); everything else is small fixed-size numpy on preallocated arrays.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
 import numpy as np
 
-from common.rotations import check_unit_quat, quat_to_matrix
+from common.rotations import check_unit_quat
 
 __all__ = ["ArmIK", "IkParams", "IkResult", "SlaveArmModel", "load_slave_arm"]
 
@@ -33,8 +34,9 @@ class IkParams:
     """Eq 8 weights and the solver's budget.
 
     Attributes:
-        w_pos: eq 8 position weight [1/m²]. The paper gives no value; 1 m⁻² with the rest
-            below puts 1 mm of error on the scale of 0.2° of orientation error.
+        w_pos: eq 8 position weight [1/m²]. The paper gives no value; with w_quat = 1,
+            100 m⁻² makes 1 cm of position error cost about as much as 11° of orientation
+            error, so an unreachable orientation gives way before position does.
         w_quat: eq 8 orientation weight [-].
         beta: eq 8 smoothness weight β [1/rad²]; small, so the previous solution pulls the
             arm only along directions the task leaves free (null space, singularities).
@@ -42,7 +44,7 @@ class IkParams:
         max_time_s: wall-clock budget per solve (NLopt maxtime) [s].
         max_evals: objective evaluations per solve.
         xtol_abs_rad: stop when a step changes every joint by less than this [rad].
-        ftol_abs: stop when the objective changes by less than this.
+        ftol_abs: stop when eq 8's value changes by less than this.
         predictor_steps: Gauss-Newton steps on eq 8's residuals from the warm start before
             SLSQP runs (0: SLSQP from the previous solution alone). NLopt's SLSQP restarts
             its quasi-Newton Hessian at identity on every call, so from the previous
@@ -51,14 +53,14 @@ class IkParams:
             few evaluations. The answer is still SLSQP's optimum of eq 8.
     """
 
-    w_pos: float = 1.0
+    w_pos: float = 100.0
     w_quat: float = 1.0
     beta: float = 1e-4
     orientation_cost: Literal["paper", "chordal"] = "chordal"
     max_time_s: float = 0.8e-3
-    max_evals: int = 60
-    xtol_abs_rad: float = 1e-7
-    ftol_abs: float = 1e-13
+    max_evals: int = 40
+    xtol_abs_rad: float = 1e-5
+    ftol_abs: float = 1e-10
     predictor_steps: int = 1
 
     def __post_init__(self) -> None:
@@ -167,11 +169,15 @@ class ArmIK:
         self._R_tT = np.eye(3)
         self._v6 = np.zeros(6)
         self._g = np.zeros(n)
-        self._w_pos = float(self.params.w_pos)
-        self._w_quat = float(self.params.w_quat)
-        self._beta = float(self.params.beta)
+        # NLopt minimises eq 8 divided by w_pos: SLSQP starts every solve from an identity
+        # Hessian, and with this scale that guess matches the position curvature (JᵀJ ~ 1),
+        # which halves the evaluations per solve. The minimiser is unchanged.
+        self._scale = 1.0 / float(self.params.w_pos)
+        self._w_pos = 1.0
+        self._w_quat = float(self.params.w_quat) * self._scale
+        self._beta = float(self.params.beta) * self._scale
         # Levenberg floor so the predictor stays bounded even with beta = 0.
-        self._damping_eye = max(self._beta, 1e-6) * np.eye(n)
+        self._damping_eye = max(self._beta, 1e-8) * np.eye(n)
         self._q_prev = np.zeros(n)
         self._best_x = np.zeros(n)
         self._best_f = np.inf
@@ -184,10 +190,11 @@ class ArmIK:
         opt.set_maxtime(self.params.max_time_s)
         opt.set_maxeval(self.params.max_evals)
         opt.set_xtol_abs(self.params.xtol_abs_rad)
-        opt.set_ftol_abs(self.params.ftol_abs)
+        opt.set_ftol_abs(self.params.ftol_abs * self._scale)
         self._opt = opt
         self._nlopt = nlopt
         self.fallbacks = 0
+        self.last_cpu_time_s = 0.0
 
     # ------------------------------------------------------------------ objective
     def _objective(self, x: np.ndarray, grad: np.ndarray) -> float:
@@ -253,13 +260,16 @@ class ArmIK:
         pos = np.asarray(pos_target_m, dtype=float)
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
             raise ValueError(f"pos_target_m must be 3 finite values [m], got {pos}")
-        quat = check_unit_quat(quat_target, name="quat_target")
+        quat = np.asarray(quat_target, dtype=float)
+        if quat.shape != (4,) or not math.isfinite(n2 := float(quat @ quat)) or abs(n2 - 1) > 2e-3:
+            quat = check_unit_quat(quat, name="quat_target")  # raises with the details
         q0 = np.asarray(q_prev_rad, dtype=float)
         if q0.shape != (self.n,) or not np.all(np.isfinite(q0)):
             raise ValueError(f"q_prev_rad must be {self.n} finite angles [rad], got {q0}")
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         self._pos_t[:] = pos
-        self._R_t[:] = quat_to_matrix(quat)
+        self._R_t[:] = self._pin.Quaternion(*quat.tolist()).matrix()  # (w, x, y, z)
         self._R_tT[:] = self._R_t.T
         np.clip(q0, self.lower_rad, self.upper_rad, out=self._q_prev)
         self._best_f = np.inf
@@ -282,6 +292,7 @@ class ArmIK:
             q[:] = self._q_prev
         q = np.clip(q, self.lower_rad, self.upper_rad)
         dt = time.perf_counter() - t0
+        self.last_cpu_time_s = time.thread_time() - c0  # excludes preemption (benchmarks)
         pos_err, rot_err = self.errors(q, pos, self._R_t)
         return IkResult(q, pos_err, rot_err, dt, self._evals, fallback)
 
@@ -310,8 +321,8 @@ class ArmIK:
         self._pin.framesForwardKinematics(self._model, self._data, q_rad)
         M = self._data.oMf[self._fid]
         pos_err = float(np.linalg.norm(M.translation - pos_m))
-        c = (np.trace(M.rotation @ R_target.T) - 1.0) * 0.5
-        return pos_err, float(np.arccos(np.clip(c, -1.0, 1.0)))
+        c = (float(np.vdot(M.rotation, R_target)) - 1.0) * 0.5  # vdot = tr(R R_TAᵀ)
+        return pos_err, math.acos(min(1.0, max(-1.0, c)))
 
     def fk(self, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(pos_m, R)`` of the IK frame at ``q_rad`` (uses this solver's data)."""
