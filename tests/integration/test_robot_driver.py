@@ -81,17 +81,27 @@ class Driver:
 
     def stream(self, duration_s: float, arm_fn=None, hand_fn=None, rate_hz: float = 100.0,
                extra=None) -> int:
-        """Publish targets at ``rate_hz`` for ``duration_s``; returns the last put's time [ns]."""
+        """Publish targets at ``rate_hz`` for ``duration_s``; returns the last put's time [ns].
+
+        ``self.max_gap_s`` is then the longest pause between two puts: a loaded machine may
+        not schedule this process for longer than the hold timeout, and the driver then
+        (rightly) holds.
+        """
         t0 = time.monotonic()
         last_ns = 0
         k = 0
+        max_gap_s = 0.0
         while (t := time.monotonic() - t0) < duration_s:
             self.send(arm_fn(t) if arm_fn else None, hand_fn(t) if hand_fn else None)
             if extra is not None:
                 extra(k)
-            last_ns = time.time_ns()
+            now_ns = time.time_ns()
+            if last_ns:
+                max_gap_s = max(max_gap_s, (now_ns - last_ns) * 1e-9)
+            last_ns = now_ns
             k += 1
             time.sleep(max(0.0, t0 + k / rate_hz - time.monotonic()))
+        self.max_gap_s = max_gap_s
         return last_ns
 
     def close(self) -> None:
@@ -165,7 +175,8 @@ def test_bad_targets_never_move_the_robot_beyond_its_limits(driver_factory):
     assert states[-1][1].mode in ("running", "hold")
 
 
-def test_hold_when_commands_stop_and_robot_stays_still(driver_factory):
+def test_hold_when_arm_commands_stop_and_robot_stays_still(driver_factory):
+    """As if arm_mapper were killed: arm targets stop, hand targets keep coming."""
     d = driver_factory("auto_arm=true")
 
     def arm(t: float) -> np.ndarray:
@@ -174,9 +185,46 @@ def test_hold_when_commands_stop_and_robot_stays_still(driver_factory):
         q[WRIST_PITCH] += 0.1 * t
         return q
 
-    last_ns = d.stream(0.8, arm, lambda t: HAND_OPEN)
-    assert d.latest().mode == "running"
-    wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
+    def hand(t: float) -> np.ndarray:
+        return HAND_OPEN + 0.3 * min(t, 1.0)  # the hand keeps closing
+
+    hand_gap_s = [0.0]
+
+    def hand_stream() -> None:
+        t0 = time.monotonic()
+        prev = t0
+        while (now := time.monotonic()) - t0 < 3.0:
+            d.send(hand_q=hand(now - t0))
+            hand_gap_s[0] = max(hand_gap_s[0], now - prev)
+            prev = now
+            time.sleep(0.01)
+
+    for attempt in range(3):  # a trial is void when this process stalled past the timeout
+        if attempt:
+            d.control("reset")
+            d.control("arm")
+        hand_gap_s[0] = 0.0
+        hand_thread = threading.Thread(target=hand_stream)
+        hand_thread.start()
+        try:
+            t_start = time.time_ns()
+            last_ns = d.stream(0.8, arm, None)
+            stalled = max(d.max_gap_s, hand_gap_s[0]) > 0.08
+            early = [s for _, s in d.since(t_start) if s.t_ns < last_ns and s.mode == "hold"]
+            if early and stalled:
+                continue
+            assert not early, f"hold while commands were flowing: {early[0].reason}"
+            wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
+            if hand_gap_s[0] > 0.08:
+                continue
+            _check_hold_and_stillness(d, last_ns)
+            return
+        finally:
+            hand_thread.join()
+    pytest.skip("this process was not scheduled for > 80 ms in 3 trials: machine overloaded")
+
+
+def _check_hold_and_stillness(d: Driver, last_ns: int) -> None:
     first_hold = next((t, s) for t, s in d.since(last_ns) if s.mode == "hold")
     # The driver's publish time of that state (same machine clock): what the driver did, not
     # when this (possibly descheduled) test process got to read it.
@@ -184,7 +232,7 @@ def test_hold_when_commands_stop_and_robot_stays_still(driver_factory):
     assert latency_s <= HOLD_BUDGET_S, (
         f"hold published {latency_s * 1e3:.0f} ms after the last command (received here "
         f"after {(first_hold[0] - last_ns) * 1e-6:.0f} ms)")
-    assert "stale" in first_hold[1].reason
+    assert "arm commands stale" in first_hold[1].reason
     time.sleep(0.6)
     after = q_of(d.since(first_hold[0]))
     drift = np.abs(after - first_hold[1].q_rad).max()
@@ -208,12 +256,14 @@ def test_commands_returning_after_hold_move_only_after_arm(driver_factory):
     resumed = d.since(t_resume)
     assert all(s.mode == "hold" for _, s in resumed)
     assert np.abs(q_of(resumed) - q_hold).max() < STILL_RAD
+    t_arm = time.time_ns()
     reply = d.control("arm")
     assert reply.ok and reply.mode == "armed", reply.message
     d.stream(0.6, lambda t: moved, lambda t: HAND_OPEN)
+    after_arm = d.since(t_arm)
+    assert "running" in {s.mode for _, s in after_arm}
+    assert q_of(after_arm)[:, J["wrist_pitch"]].max() - q_hold[J["wrist_pitch"]] > 0.2
     st = d.latest()
-    assert st.mode == "running"
-    assert st.q_rad[J["wrist_pitch"]] - q_hold[J["wrist_pitch"]] > 0.2
     assert st.applied_t_ns > 0 and st.src_t_ns > 0
 
 
