@@ -12,7 +12,10 @@ Latency = kernel receive timestamp of the CAN frame on this process's socket −
 just before the publish (one host clock). Each sample's forces are chosen so that the
 commanded thumb/index pair is unique over the run and changes by one 0.002 N quantum per
 sample (a "snake" over a grid), so the rate limiter never alters it and keep-alive frames
-(which repeat the last value) are ignored. ``raw_hop_p50_ms`` is a one-way raw Zenoh hop
+(which repeat the last value) are ignored. ``lost`` counts samples whose value never
+appeared on the bus: dropped, or overtaken while a watchdog had the driver at zero (a
+process starved for longer than a timeout on a loaded host shows up here, and in the tail).
+``raw_hop_p50_ms`` is a one-way raw Zenoh hop
 (publish -> Python callback in another process) measured in the same run, interleaved.
 """
 
