@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import struct
@@ -41,7 +42,7 @@ from common.can.netns import MulticastNetns, NetnsUnavailableError
 RAW_PING_KEY = "teleop/bench_force/raw/ping"
 RAW_PONG_KEY = "teleop/bench_force/raw/pong"
 RAW_ECHO_PORT_OFFSET = 40  # raw echo listens on local_base_port + this
-GRID = 100  # thumb x index codes in the snake: GRID**2 unique samples
+GRID = 100  # thumb x index codes in the snake: GRID**2 unique samples (grown for long runs)
 BASE_FORCE_N = 0.2  # lowest commanded force in the snake [N]
 RESOLUTION_N = 0.002  # EXO_FORCE_CMD quantum [N] (checked against the DBC at run time)
 
@@ -207,8 +208,12 @@ def _measure(args: argparse.Namespace) -> dict:
     law = ForceLawParams()
     n = args.samples
     period_s = 1.0 / args.rate_hz
-    codes = snake_codes(args.warmup + n)
+    grid = max(GRID, math.ceil(math.sqrt(args.warmup + n)))  # every sample's pair unique
     base_code = round(BASE_FORCE_N / RESOLUTION_N)
+    if (base_code + grid) * RESOLUTION_N >= 0.995 * law.sigma_n * law.xi:
+        raise ValueError(f"{args.warmup + n} samples need forces beyond eq 9's range; "
+                         "use fewer --samples")
+    codes = snake_codes(args.warmup + n, grid)
     f_h = (codes + base_code) * RESOLUTION_N  # commanded thumb, index [N]
     f_r = inverse_force_law_n(f_h, law)  # robot forces that eq 9 maps onto them
     # A lookup from the decoded (thumb, index) raw pair to the sample number.
