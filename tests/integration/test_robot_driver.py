@@ -27,7 +27,10 @@ HAND_OPEN = np.zeros(len(HAND_MAPPER_JOINT_NAMES))
 J = {n: i for i, n in enumerate(ROBOT_JOINT_NAMES)}
 WRIST_PITCH = 7  # index in ArmTarget.q_rad (iiwa 1..7, wrist_pitch, wrist_yaw)
 HOLD_BUDGET_S = 0.150
-LIMIT_TOL_RAD = 0.03  # servo overshoot / soft joint limits beyond the clamped command
+# Measured joints may pass the clamped command's limit a little: servo overshoot on the arm;
+# on the hand, MuJoCo's soft joint limits give way when a fully closed hand jams its fingers
+# into each other (the weak finger servos cannot pull them back exactly).
+LIMIT_TOL_RAD = np.where(np.arange(len(ROBOT_JOINT_NAMES)) < 7, 0.02, 0.06)
 STILL_RAD = 0.01  # "does not move": joint drift bound while stopped
 
 
