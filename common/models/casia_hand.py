@@ -299,7 +299,7 @@ def build_hand(gravcomp: float = 1.0) -> Body:
     return Body(
         HAND_ROOT_BODY, mass_kg=0.2, com=(0.02, 0.0, 0.0),
         inertia_diag=cylinder_inertia(0.2, 0.04, 0.03, 0),
-        geoms=[Geom("hand_mount_geom", "cylinder", (0.036, 0.015), pos=(0.015, 0.0, 0.0),
+        geoms=[Geom("hand_mount_geom", "cylinder", (0.036, 0.014), pos=(0.016, 0.0, 0.0),
                     quat=(math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0), rgba=_JOINT_RGBA),
                Geom("hand_flange_plate", "cylinder", (0.05, 0.004),
                     pos=(0.004, 0.0, 0.0), quat=(math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0),

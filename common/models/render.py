@@ -7,12 +7,14 @@ Set `MUJOCO_GL=egl` (or `osmesa`, Debian `libosmesa6`) before MuJoCo creates a G
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
 from common.models.poses import HAND_POSE_NAMES, hand_pose
 from common.models.robot import HAND_JOINT_NAMES, mj_qpos_index
+from common.models.scene import _add_environment
 
 IMAGE_W, IMAGE_H = 640, 480
 
@@ -84,6 +86,45 @@ def robot_scene_image(width: int = IMAGE_W, height: int = IMAGE_H, objects=None,
         return r.render().copy()
 
 
+def power_grasp_image(width: int = IMAGE_W, height: int = IMAGE_H) -> np.ndarray:
+    """RGB image of the hand (palm down) holding a 0.06 m, 0.25 kg bar in a simulated power
+    grasp after the bar's support has dropped away (what test_models checks)."""
+    import mujoco
+
+    from common.models.robot import HAND_ACTUATOR_NAMES, HAND_MJCF, mj_actuator_index
+
+    r, x = 0.03, 0.16
+    z = -0.021 - 0.003 - r
+    doc = ET.fromstring(HAND_MJCF.read_text())
+    world = _add_environment(doc, table=False)
+    world.append(ET.fromstring(
+        f'<body name="pedestal" mocap="true" pos="{x} 0 {z - r - 0.01}">'
+        '<geom type="box" size="0.008 0.03 0.01" rgba="0.55 0.45 0.35 1"/></body>'))
+    world.append(ET.fromstring(
+        f'<body name="bar" pos="{x} 0 {z}"><freejoint/><geom type="cylinder" '
+        f'size="{r} 0.09" quat="0.7071068 0.7071068 0 0" mass="0.25" condim="4" '
+        'rgba="0.2 0.5 0.85 1"/></body>'))
+    xml = ET.tostring(doc, encoding="unicode")
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    act = mj_actuator_index(model, HAND_ACTUATOR_NAMES)
+    q = hand_pose("power")
+    target = np.array([q[HAND_JOINT_NAMES.index(n)] for n in HAND_ACTUATOR_NAMES])
+    n = int(1.0 / model.opt.timestep)
+    for k in range(3 * n):
+        if k < n:
+            data.ctrl[act] = target * min(1.0, 2.0 * k / n)
+        elif k < 2 * n:
+            data.mocap_pos[0, 2] -= 0.1 / n
+        mujoco.mj_step(model, data)
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = (0.12, 0.0, -0.04)
+    cam.distance, cam.azimuth, cam.elevation = 0.45, -60.0, 15.0
+    with _renderer(model, width, height) as rend:
+        rend.update_scene(data, cam)
+        return rend.render().copy()
+
+
 def grid(images: list[np.ndarray], cols: int) -> np.ndarray:
     """Tile equally sized images row by row."""
     h, w, _ = images[0].shape
@@ -96,8 +137,9 @@ def grid(images: list[np.ndarray], cols: int) -> np.ndarray:
 
 
 def render_all(out_dir: str | Path) -> list[Path]:
-    """Write hand_poses.png (3x2 grid, 960x480), hand_open.png, robot_scene.png and
-    robot_workspace.png (640x480 each) to `out_dir`; returns the paths."""
+    """Write hand_poses.png (3x2 grid, 960x480), hand_open.png, robot_scene.png,
+    robot_workspace.png and hand_power_grasp.png (640x480 each) to `out_dir`; returns the
+    paths."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     out = Path(out_dir)
     poses = hand_pose_images()
@@ -108,4 +150,5 @@ def render_all(out_dir: str | Path) -> list[Path]:
     paths.append(_save_png(robot_scene_image(), out / "robot_scene.png"))
     paths.append(_save_png(robot_scene_image(camera="workspace", hand_pose_name="power"),
                            out / "robot_workspace.png"))
+    paths.append(_save_png(power_grasp_image(), out / "hand_power_grasp.png"))
     return paths

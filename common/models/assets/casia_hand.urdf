@@ -7,15 +7,15 @@
       <inertia ixx="0.00016" iyy="9.5e-05" izz="9.5e-05" ixy="0" ixz="0" iyz="0" />
     </inertial>
     <visual name="hand_mount_geom">
-      <origin xyz="0.015 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.016 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.036" length="0.03" />
+        <cylinder radius="0.036" length="0.028" />
       </geometry>
     </visual>
     <collision name="hand_mount_geom">
-      <origin xyz="0.015 0 0" rpy="0 1.57079632679 -0" />
+      <origin xyz="0.016 0 0" rpy="0 1.57079632679 -0" />
       <geometry>
-        <cylinder radius="0.036" length="0.03" />
+        <cylinder radius="0.036" length="0.028" />
       </geometry>
     </collision>
     <visual name="hand_flange_plate">

@@ -47,7 +47,7 @@
                     <site name="iiwa_flange" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0 0 0.045" />
                     <body name="hand_mount" pos="0 0 0.045" quat="0.707106781187 -0 -0.707106781187 -0" gravcomp="1">
                       <inertial pos="0.02 0 0" mass="0.2" diaginertia="0.00016 9.5e-05 9.5e-05" />
-                      <geom name="hand_mount_geom" type="cylinder" size="0.036 0.015" pos="0.015 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
+                      <geom name="hand_mount_geom" type="cylinder" size="0.036 0.014" pos="0.016 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.55 0.56 0.6 1" contype="1" conaffinity="3" />
                       <geom name="hand_flange_plate" type="cylinder" size="0.05 0.004" pos="0.004 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.2 0.2 0.22 1" contype="1" conaffinity="3" />
                       <site name="hand_base" size="0.004" group="4" rgba="1 0.1 0.1 0.8" />
                       <body name="wrist_link" pos="0.045 0 0" gravcomp="1">
