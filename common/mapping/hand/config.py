@@ -141,7 +141,8 @@ class SolverConfig(_Strict):
     """NLopt LD_SLSQP settings and the per-frame budget."""
 
     max_time_s: float = Field(0.0015, gt=0)  # per-frame budget (nlopt maxtime)
-    max_evals: int = Field(60, gt=0)
+    # Caps the long tail of slow frames; the next frame continues from the warm start.
+    max_evals: int = Field(10, gt=0)
     ftol_abs: float = Field(1e-5, gt=0)  # on the eq 1 cost
     # Diagonal (Gauss-Newton) preconditioning of SLSQP's variables each frame.
     precondition: bool = True

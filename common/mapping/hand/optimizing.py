@@ -200,8 +200,8 @@ class OptimizingMapper(HandMapper):
             self.counters.solver_failures += 1
             return MapResult(self._q_last.copy(), False, time.perf_counter() - t0, n_evals)
         self.last_cost = self._best_cost
-        self._u_prev = u.copy()
-        q = self.kin.expand(u).copy()
+        self._u_prev = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
+        q = self.kin.expand(self._u_prev).copy()
         return MapResult(q, True, time.perf_counter() - t0, n_evals)
 
 
