@@ -273,10 +273,11 @@ class ArmIK:
         self._R_tT[:] = self._R_t.T
         np.clip(q0, self.lower_rad, self.upper_rad, out=self._q_prev)
         self._best_f = np.inf
-        self._objective(self._q_prev, _EMPTY)  # holding still is the baseline best
         x0 = self._q_prev.copy()
-        for _ in range(self.params.predictor_steps):
-            self._gauss_newton_step(x0)
+        if self.params.predictor_steps == 0:
+            self._objective(x0, _EMPTY)  # holding still is the baseline best
+        for k in range(self.params.predictor_steps):
+            self._gauss_newton_step(x0, record_start=k == 0)
         self._evals = 0
         fallback = False
         try:
@@ -296,21 +297,32 @@ class ArmIK:
         pos_err, rot_err = self.errors(q, pos, self._R_t)
         return IkResult(q, pos_err, rot_err, dt, self._evals, fallback)
 
-    def _gauss_newton_step(self, x: np.ndarray) -> None:
+    def _gauss_newton_step(self, x: np.ndarray, record_start: bool = False) -> None:
         """In place: one damped Gauss-Newton step on eq 8 (chordal form), clipped to limits.
 
         Residuals ``√w_pos·e``, ``½√w_quat·φ`` (φ: rotation vector of R·R_TAᵀ, since
         sin²(θ/2) ≈ θ²/4) and ``√β·(q − q_{t−1})``; β doubles as the damping that keeps the
-        step bounded at singularities.
+        step bounded at singularities. ``record_start``: also record eq 8 at the start point
+        as the best seen (holding still is the baseline), reusing this step's kinematics.
         """
         J = self._pin.computeFrameJacobian(self._model, self._data, x, self._fid, self._lwa)
         M = self._data.oMf[self._fid]
         e = M.translation - self._pos_t
-        phi = self._pin.log3(M.rotation @ self._R_tT)
+        A = M.rotation @ self._R_tT
+        dq = x - self._q_prev
+        if record_start:
+            Af = A.ravel()
+            s = 0.5 * math.sqrt(max(1.0 + float(Af[0] + Af[4] + Af[8]), 1e-18))
+            rot = (1.0 - s) ** 2 if self._paper else 1.0 - s * s
+            f = self._w_pos * float(e @ e) + self._w_quat * rot + self._beta * float(dq @ dq)
+            if f < self._best_f:
+                self._best_f = f
+                self._best_x[:] = x
+        phi = self._pin.log3(A)
         Jp, Jw = J[:3], J[3:]
         wq = 0.25 * self._w_quat
         H = self._w_pos * (Jp.T @ Jp) + wq * (Jw.T @ Jw) + self._damping_eye
-        g = self._w_pos * (Jp.T @ e) + wq * (Jw.T @ phi) + self._beta * (x - self._q_prev)
+        g = self._w_pos * (Jp.T @ e) + wq * (Jw.T @ phi) + self._beta * dq
         x -= np.linalg.solve(H, g)
         np.clip(x, self.lower_rad, self.upper_rad, out=x)
 
@@ -318,8 +330,8 @@ class ArmIK:
         self, q_rad: np.ndarray, pos_m: np.ndarray, R_target: np.ndarray
     ) -> tuple[float, float]:
         """``(position error [m], rotation error [rad])`` of the IK frame at ``q_rad``."""
-        self._pin.framesForwardKinematics(self._model, self._data, q_rad)
-        M = self._data.oMf[self._fid]
+        self._pin.forwardKinematics(self._model, self._data, q_rad)
+        M = self._pin.updateFramePlacement(self._model, self._data, self._fid)
         pos_err = float(np.linalg.norm(M.translation - pos_m))
         c = (float(np.vdot(M.rotation, R_target)) - 1.0) * 0.5  # vdot = tr(R R_TAᵀ)
         return pos_err, math.acos(min(1.0, max(-1.0, c)))
