@@ -27,6 +27,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=0.0,
                    help="stop after S seconds (default: until Ctrl-C)")
     p.add_argument("--robot", action="store_true", help="also record robot/** messages")
+    p.add_argument("--metrics", action="store_true",
+                   help="also record metrics/** (service modes and counters, for analysis)")
     p.add_argument("--rig", default="sim", help="rig name (default sim)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint (default: the local mesh of `teleop up`)")
@@ -41,7 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         writer = SessionWriter(args.out, rig=args.rig,
-                               meta={"robot": bool(args.robot), "argv": list(argv or [])})
+                               meta={"robot": bool(args.robot), "metrics": bool(args.metrics),
+                                     "argv": list(argv or [])})
     except RecordingError as exc:
         print(f"teleop record: {exc}", file=sys.stderr)
         return 2
@@ -66,6 +69,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     subs = [session.declare_subscriber(prefix + "operator/**", on_sample)]
     if args.robot:
         subs.append(session.declare_subscriber(prefix + "robot/**", on_sample))
+    if args.metrics:
+        subs.append(session.declare_subscriber(prefix + "metrics/**", on_sample))
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())

@@ -160,6 +160,9 @@ class SimOperator:
         self.arm_in_cartesian = False  # joint-space moves (calibration) until engaged
         self.robot_target_m: np.ndarray | None = None
         self.robot_rot_target: np.ndarray | None = None  # wanted robot palm frame (3×3)
+        self.speed_scale = 1.0  # slower near objects, as people are
+        self._rot_err_rad = 0.0
+        self._prev_hand_m = np.zeros(3)
         self._hold_since_s: float | None = None
         self._last_rearm_s = -np.inf
         self.comfort_m = self.ik.forward(READY_POSE_RAD)[0]  # where the hand likes to work
@@ -253,8 +256,10 @@ class SimOperator:
     def _turn(self, obs: Observation, dt: float) -> None:
         """Turn the palm so that the observed robot palm frame nears ``robot_rot_target``."""
         if self.robot_rot_target is None or obs.hand_rot is None or dt <= 0.0:
+            self._rot_err_rad = 0.0
             return
         w_base = rotvec(self.robot_rot_target @ obs.hand_rot.T)  # base frame [rad]
+        self._rot_err_rad = float(np.linalg.norm(w_base))
         w_body = self.R_rb.T @ w_base * self.params.visual_gain_per_s
         speed = float(np.linalg.norm(w_body))
         if speed > self.params.turn_speed_rad_s:
@@ -273,8 +278,11 @@ class SimOperator:
             err_robot = self.robot_target_m - obs.hand_pos_m
             v_human = p.visual_gain_per_s * (self.M_inv @ err_robot)
             speed = float(np.linalg.norm(v_human))
-            if speed > p.hand_speed_m_s:
-                v_human *= p.hand_speed_m_s / speed
+            limit = p.hand_speed_m_s * self.speed_scale
+            if self._rot_err_rad > 0.4:  # turn the hand first, then move it
+                limit *= 0.15
+            if speed > limit:
+                v_human *= limit / speed
             self.hand_cmd_m = self.hand_cmd_m + v_human * dt
         # A person cannot reach past arm's length: keep the command inside the reach.
         self.hand_cmd_m = self.clamp_reach(self.hand_cmd_m)
@@ -293,12 +301,18 @@ class SimOperator:
         n = float(np.linalg.norm(lead))
         if n > 0.03:
             self.hand_cmd_m = actual + lead * (0.03 / n)
-        self._check_stuck(obs, res.pos_err_m)
+        moved_m_s = float(np.linalg.norm(actual - self._prev_hand_m)) / max(dt, 1e-3)
+        self._prev_hand_m = actual
+        self._check_stuck(obs, res.pos_err_m, moved_m_s)
 
-    def _check_stuck(self, obs: Observation, ik_err_m: float) -> None:
-        """At the edge of its own reach, a person re-clutches: release, move back, engage."""
-        far = self.robot_error_m(obs) > 0.01
-        if self._reclutch is not None or not far or ik_err_m < 0.012:
+    def _check_stuck(self, obs: Observation, ik_err_m: float, hand_speed_m_s: float) -> None:
+        """At the edge of its own reach, a person re-clutches: release, move back, engage.
+
+        Stuck: the robot is not there, the own hand wants to go on (the command leads it
+        by > 1.5 cm) but has stopped moving (< 1 cm/s), for a second.
+        """
+        far = self.robot_error_m(obs) > 0.015
+        if self._reclutch is not None or not far or ik_err_m < 0.015 or hand_speed_m_s > 0.01:
             self._stuck_since_s = None
             return
         if self._stuck_since_s is None:

@@ -185,15 +185,17 @@ class Reach(Step):
 
     def __init__(self, name: str, target: TargetFn, tol_m: float = 0.01, settle_s: float = 0.3,
                  timeout_s: float = 15.0, track: bool = False,
-                 orient: FrameFn | None = None) -> None:
+                 orient: FrameFn | None = None, speed_scale: float = 1.0) -> None:
         super().__init__(name, timeout_s)
         self.target, self.tol_m, self.settle_s, self.track = target, tol_m, settle_s, track
         self.orient = orient
+        self.speed_scale = speed_scale
         self._inside_since: float | None = None
 
     def start(self, op: SimOperator, obs: Observation) -> None:
         super().start(op, obs)
         self._inside_since = None
+        op.speed_scale = self.speed_scale
         if self.orient is not None:
             frame = self.orient(op, obs)
             if frame is not None:
@@ -361,7 +363,7 @@ def side_grasp_frame(name: str) -> FrameFn:
 
 
 def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02,
-                 frame_fn: FrameFn | None = None) -> TargetFn:
+                 frame_fn: FrameFn | None = None, above_m: float = 0.0) -> TargetFn:
     """Palm-centre target beside object ``name``: the palm facing it, ``standoff_m`` away.
 
     The palm faces its frame's −z, so the palm centre goes on the object's +z_palm side; it
@@ -381,7 +383,7 @@ def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02,
             memo["rot"] = obs.hand_rot.copy() if wanted is None else wanted
         R = memo["rot"]
         dorsal, fingers = R[:, 2], R[:, 0]
-        centre = np.asarray(pose[:3], float) + np.array([0.0, 0.0, info.grasp_height_m])
+        centre = np.asarray(pose[:3], float) + np.array([0.0, 0.0, info.grasp_height_m + above_m])
         return centre + dorsal * (info.half_width_m + standoff_m) - fingers * lead_m
 
     return target
@@ -446,10 +448,13 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
-        Reach("approach", _grasp_point(name, 0.08, frame_fn=frame), tol_m=0.02, settle_s=0.2,
-              timeout_s=25.0, orient=frame),
+        # beside and above the object first, turning the hand on the way; then down; then in
+        Reach("approach", _grasp_point(name, 0.15, frame_fn=frame, above_m=0.25), tol_m=0.03,
+              settle_s=0.3, timeout_s=25.0, orient=frame),
+        Reach("descend", _grasp_point(name, 0.10, frame_fn=frame), tol_m=0.015, settle_s=0.3,
+              timeout_s=15.0, speed_scale=0.5),
         Reach("reach", _grasp_point(name, 0.012, frame_fn=frame), tol_m=0.012, settle_s=0.4,
-              timeout_s=15.0),
+              timeout_s=15.0, speed_scale=0.4),
         CloseHand("grasp", grasp, duration_s=1.8),
         Hold("settle_grip", 0.4),
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0),
@@ -523,5 +528,7 @@ def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: fl
                        "(or grasp_<object name on robot/scene>)")
     if not calibrate:
         return body
-    first = next((step.target for step in body if isinstance(step, Reach)), None)
-    return calibration_steps(params, hand, first) + body
+    # The operator prepares its posture for the grasp itself (the lowest, farthest goal).
+    reaches = [step for step in body if isinstance(step, Reach)]
+    goal = next((r for r in reaches if r.name.endswith("reach")), reaches[0] if reaches else None)
+    return calibration_steps(params, hand, None if goal is None else goal.target) + body
