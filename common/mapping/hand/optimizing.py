@@ -80,6 +80,7 @@ class OptimizingMapper(HandMapper):
         s = cfg.solver
         self._precondition = s.precondition
         self._xtol_rad = s.xtol_abs_rad
+        self._ftol_abs = s.ftol_abs
         self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
         self._cache_z = np.zeros(kin.nu)
         self._gz = np.zeros(kin.nu)
@@ -162,6 +163,16 @@ class OptimizingMapper(HandMapper):
         return H
 
     # ------------------------------------------------------------------ solve
+    def _skip_converged(self, u0: np.ndarray) -> bool:
+        """True if u0 (just evaluated) already meets the stopping test: the decrease a
+        Newton step would bring, 0.5 |projected gradient|^2 in the preconditioned variables,
+        is below ftol_abs. A held pose then costs one evaluation instead of an SLSQP run."""
+        g = self._cache_g * self._D
+        kin = self.kin
+        g[(u0 <= kin.u_lower_rad) & (g > 0.0)] = 0.0  # pushing into a limit it sits on
+        g[(u0 >= kin.u_upper_rad) & (g < 0.0)] = 0.0
+        return 0.5 * float(g @ g) < self._ftol_abs
+
     def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
         t0 = time.perf_counter()
         self.targets.update(keypoints_m)
@@ -175,6 +186,10 @@ class OptimizingMapper(HandMapper):
             # SLSQP starts from an identity Hessian; in z = u / D with D = diag(H)^-1/2 its
             # first steps are Newton-like, which saves iterations (same minimum, same bounds).
             self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
+        if self._skip_converged(u0):
+            self.last_cost = self._best_cost
+            self._u_prev = u0.copy()
+            return MapResult(kin.expand(u0).copy(), True, time.perf_counter() - t0, 1)
         opt = self._opt
         D = self._D
         opt.set_lower_bounds(kin.u_lower_rad / D)
