@@ -190,16 +190,16 @@ def test_invalid_input_is_rejected_and_repeats_the_last_output(hybrid):
     assert hybrid.counters.rejected_inputs == before + 1
 
 
-def test_warm_start_needs_few_evaluations_on_a_held_pose(casia):
+def test_held_pose_converges_then_costs_one_evaluation(casia):
     cfg = casia.model_copy(update={"solver": casia.solver.model_copy(
         update={"max_time_s": 1.0})})  # count evaluations, not a loaded machine's time
     mapper = create_mapper(cfg, "hybrid")
     kp, q = _frame("tripod")
-    first = mapper.map(kp, q)
-    for _ in range(5):
-        again = mapper.map(kp, q)
-    assert again.n_evals < first.n_evals
-    assert np.allclose(again.q_rad, mapper.map(kp, q).q_rad, atol=2e-3)
+    evals = [mapper.map(kp, q).n_evals for _ in range(30)]
+    assert evals[0] > 3  # from the open hand: a real solve
+    assert evals[-5:] == [1] * 5  # warm start at the optimum: the stopping test, no SLSQP
+    a, b = mapper.map(kp, q), mapper.map(kp, q)
+    assert np.array_equal(a.q_rad, b.q_rad)
 
 
 # ---------------------------------------------------------------- inputs
