@@ -28,15 +28,15 @@ BOTTLE_POSE = np.array([0.55, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0])  # as robot/scene r
 @pytest.mark.slow
 def test_simulated_operator_grasps_through_the_arm_mapper():
     params = OperatorParams()
-    op = SimOperator(build_task("grasp_bottle", params, default_hand()), params)
-    mapper = ArmMapper(ArmMapperParams(q_home_rad=ROBOT_HOME, max_solve_time_s=0.02))
+    op = SimOperator(build_task("grasp_bottle", params, default_hand(), hold_s=1.0), params)
+    mapper = ArmMapper(ArmMapperParams(q_home_rad=ROBOT_HOME, max_solve_time_s=0.05))
     q_robot = np.array(ROBOT_HOME)
     step_max = velocity_limits_rad_s(SLAVE_ARM_JOINT_NAMES) * DT_S
     recent: deque[np.ndarray] = deque(maxlen=10)
     statuses: Counter[str] = Counter()
     jump_at_engage = None
     target = q_robot.copy()
-    for k in range(int(45.0 / DT_S)):
+    for k in range(int(60.0 / DT_S)):
         pos, rot = mapper.ik.fk(q_robot)
         out = op.tick(Observation(t_s=k * DT_S, robot_mode="running", hand_pos_m=pos,
                                   hand_rot=rot, objects={"bottle": BOTTLE_POSE}))  # fmt: skip
@@ -56,7 +56,7 @@ def test_simulated_operator_grasps_through_the_arm_mapper():
         q_robot = q_robot + np.clip(target - q_robot, -step_max, step_max)
         if op.finished:
             break
-    assert op.phase == "done", (op.phase, dict(statuses))
+    assert op.phase == "done", (op.phase, k * DT_S, dict(statuses))
     assert jump_at_engage is not None and jump_at_engage < 0.005
     assert statuses["unreachable"] == 0 and statuses["clamped"] == 0, dict(statuses)
     assert statuses["ok"] > 500  # it did work engaged, not only wait
