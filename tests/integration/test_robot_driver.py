@@ -15,7 +15,14 @@ from common.config import ZenohConfig
 from common.messages import ArmTarget, HandTarget, RobotState
 from common.models import HAND_MAPPER_JOINT_NAMES, ROBOT_JOINT_NAMES, joint_limits_rad
 from common.sim.robot_sim import HOME_SLAVE_ARM_Q_RAD
-from common.transport import MetricsRegistry, Publisher, call_control, full_key, open_session
+from common.transport import (
+    MetricsRegistry,
+    Publisher,
+    call_control,
+    collect_metrics,
+    full_key,
+    open_session,
+)
 from common.transport.session import close_session
 from tests.conftest import free_port, wait_for
 
@@ -176,6 +183,12 @@ def test_bad_targets_never_move_the_robot_beyond_its_limits(driver_factory):
     assert last[J["wrist_yaw"]] > UPPER[J["wrist_yaw"]] - 0.05
     assert last[J["index_mcp_flex"]] > 0.5
     assert states[-1][1].mode in ("running", "hold")
+    # Every kind of bad sample was counted as rejected, by field.
+    counters = collect_metrics(d.session, d.rig, 1.5)["robot_driver"].counters
+    assert counters.get("robot/arm/target.rejected.<payload>", 0) > 0  # garbage bytes
+    assert counters.get("robot/arm/target.rejected.q_rad", 0) > 0  # NaN, wrong length
+    assert counters.get("robot/hand/target.rejected.<payload>", 0) > 0  # not a map
+    assert counters.get("robot/hand/target.rejected.q_rad", 0) > 0  # beyond ±2π
 
 
 def test_hold_when_arm_commands_stop_and_robot_stays_still(driver_factory):
@@ -344,3 +357,7 @@ def test_state_and_force_rates_and_scene(driver_factory):
     assert 0.05 < bottle[2] < 0.15  # standing on the table top (z = 0)
     reply = d.control("scene_reset", seed=3)
     assert reply.ok and "bottle" in reply.message
+    assert not d.control("scene_reset", seed=-1).ok
+    assert not d.control("scene_reset", home=True).ok  # armed: no teleporting
+    d.control("hold")
+    assert d.control("scene_reset", seed=0, home=True).ok
