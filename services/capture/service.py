@@ -15,6 +15,7 @@ import threading
 import time
 
 import numpy as np
+import zenoh
 
 from common.config import ConfigError
 from common.messages import (
@@ -159,7 +160,9 @@ class CaptureService(Service):
             try:
                 for reply in self.node.session.get(self.node.key(f"control/{action}"),
                                                    payload=request.encode(),
-                                                   timeout=self.config.control_timeout_s):
+                                                   timeout=self.config.control_timeout_s,
+                                                   # both mappers serve calibrate: keep all
+                                                   consolidation=zenoh.ConsolidationMode.NONE):
                     if reply.ok is None:
                         continue
                     try:
