@@ -148,6 +148,7 @@ class RobotDriverService(Service):
 
     # ------------------------------------------------------------------ control tick
     def tick(self, now_s: float) -> None:
+        t0 = time.perf_counter()
         backend = self.backend
         backend.poll(now_s)
         backend.command(self.guard.update(now_s))
@@ -159,6 +160,7 @@ class RobotDriverService(Service):
             self.force_pub.put(self._force, self._src_t_ns or None)
         if self._has_scene and self._scene_due.due(now_s):
             self._publish_scene()
+        self.node.metrics.observe_ms("tick", (time.perf_counter() - t0) * 1e3)
 
     def _after_update(self, now_s: float) -> None:
         """React to a mode change the guard made (watchdog): tell the backend, publish."""
