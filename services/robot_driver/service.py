@@ -71,6 +71,8 @@ class RobotDriverService(Service):
         self._src_t_ns = 0  # capture time of the newest applied target
         self._applied_t_ns = 0
         self._last_mode = Mode.IDLE
+        self._last_rx: dict[str, tuple[float, int]] = {}  # stream -> (receipt [s], t_ns)
+        self._gap_logged_s = -1e9
 
     # ------------------------------------------------------------------ set-up
     def setup(self) -> None:
@@ -120,15 +122,16 @@ class RobotDriverService(Service):
         # Disengaged (clutch open) or uncalibrated: the mapper is alive but has no pose for
         # the robot; keep the watchdog fed and the arm where it is.
         usable = msg.engaged and msg.status != "uncalibrated"
-        self._offer(ARM_STREAM, msg.q_rad if usable else None, msg.src_t_ns)
+        self._offer(ARM_STREAM, msg.q_rad if usable else None, msg.src_t_ns, msg.t_ns)
 
     def _on_hand(self, msg: HandTarget) -> None:
         # A failed solve keeps the previous hand goal (the mapper is alive).
-        self._offer(HAND_STREAM, msg.q_rad if msg.solve_ok else None, msg.src_t_ns)
+        self._offer(HAND_STREAM, msg.q_rad if msg.solve_ok else None, msg.src_t_ns, msg.t_ns)
 
-    def _offer(self, stream: str, q_rad: np.ndarray | None, src_t_ns: int) -> None:
+    def _offer(self, stream: str, q_rad: np.ndarray | None, src_t_ns: int, t_ns: int) -> None:
         now_s = time.monotonic()
         guard, metrics = self.guard, self.node.metrics
+        self._note_gap(stream, now_s, t_ns)
         if q_rad is None:
             guard.keepalive(stream, now_s)
             metrics.inc(f"targets.{stream}.held")
@@ -145,6 +148,26 @@ class RobotDriverService(Service):
         if src_t_ns:
             metrics.observe_ms("e2e", (self._applied_t_ns - src_t_ns) * 1e-6)
         self._after_update(now_s)
+
+    def _note_gap(self, stream: str, now_s: float, t_ns: int) -> None:
+        """When a stream resumes after more than the hold timeout, say whose pause it was:
+        the sender's (gap between its publish times) or the way here (receipt gap only)."""
+        prev = self._last_rx.get(stream)
+        self._last_rx[stream] = (now_s, t_ns)
+        if prev is None:
+            return
+        rx_gap_s = now_s - prev[0]
+        if rx_gap_s <= self.config.hold_timeout_s:
+            return
+        sent_gap_s = (t_ns - prev[1]) * 1e-9
+        self.node.metrics.inc(f"targets.{stream}.gaps")
+        self.node.metrics.observe_ms(f"gap.{stream}.sender", sent_gap_s * 1e3)
+        if now_s - self._gap_logged_s > 5.0:  # a stalling stack must not flood the log
+            self._gap_logged_s = now_s
+            log.warning("%s targets paused %.0f ms (the sender's publish times are %.0f ms "
+                        "apart: %s)", stream, rx_gap_s * 1e3, sent_gap_s * 1e3,
+                        "the sender paused" if sent_gap_s > 0.5 * rx_gap_s
+                        else "delayed on the way or in this process")
 
     # ------------------------------------------------------------------ control tick
     def tick(self, now_s: float) -> None:
