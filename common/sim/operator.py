@@ -211,7 +211,7 @@ class SimOperator:
             self._next_step(obs)
         if self.arm_in_cartesian:
             self._servo(obs, dt)
-            self._watch_robot(obs)
+        self._watch_robot(obs)
         events, self.events = self.events, []
         return OperatorOutput(self.q7.copy(), self.q20.copy(),
                               self.wearables.imu_quats(self.q7, obs.t_s),
@@ -274,7 +274,8 @@ class SimOperator:
         p = self.params
         if self._reclutch is not None:
             self._reclutching(obs)
-        elif self.robot_target_m is not None and obs.hand_pos_m is not None and dt > 0.0:
+        elif self.robot_target_m is not None and obs.hand_pos_m is not None and dt > 0.0 \
+                and obs.robot_mode == "running":  # a robot that does not follow: wait for it
             err_robot = self.robot_target_m - obs.hand_pos_m
             v_human = p.visual_gain_per_s * (self.M_inv @ err_robot)
             speed = float(np.linalg.norm(v_human))

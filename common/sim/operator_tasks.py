@@ -226,9 +226,10 @@ class MoveBy(Reach):
     """Move the robot hand by ``delta_m`` (robot base frame) from where the last target was."""
 
     def __init__(self, name: str, delta_m: tuple[float, float, float], tol_m: float = 0.01,
-                 settle_s: float = 0.2, timeout_s: float = 10.0) -> None:
+                 settle_s: float = 0.2, timeout_s: float = 10.0, speed_scale: float = 1.0) -> None:
         self.delta_m = np.asarray(delta_m, float)
-        super().__init__(name, self._goal, tol_m, settle_s, timeout_s, track=False)
+        super().__init__(name, self._goal, tol_m, settle_s, timeout_s, track=False,
+                         speed_scale=speed_scale)
         self._base: np.ndarray | None = None
 
     def start(self, op: SimOperator, obs: Observation) -> None:
@@ -263,12 +264,13 @@ class ShapeHand(Step):
 
 
 class CloseHand(Step):
-    """Close toward ``q20_grasp`` over ``duration_s``.
+    """Close toward ``q20_grasp`` over ``duration_s``, each digit on its own.
 
-    With force feedback on (``OperatorParams.force_feedback``) the operator stops closing when
-    the felt force on any fingertip reaches ``force_threshold_n``, then squeezes a little
-    further (``grasp_squeeze`` of the remaining closure) and keeps that grip. Without it, the
-    hand closes all the way, as a person would without feeling the object.
+    With force feedback on (``OperatorParams.force_feedback``) a digit stops closing when its
+    fingertip's felt force reaches ``force_threshold_n``, then squeezes a little further
+    (``grasp_squeeze`` of its remaining closure) and keeps that grip, as a person closes
+    each finger until it touches. Without feedback the hand closes all the way.
+    ``closure`` is the mean closure of the five digits (0 open … 1 the grasp pose).
     """
 
     def __init__(self, name: str, q20_grasp: np.ndarray, duration_s: float = 1.5) -> None:
@@ -279,20 +281,28 @@ class CloseHand(Step):
     def start(self, op: SimOperator, obs: Observation) -> None:
         super().start(op, obs)
         self.q20_from = op.q20.copy()
-        self.closure = 0.0
-        self.stop_at: float | None = None
+        self.digit_closure = np.zeros(5)
+        self.digit_limit = np.ones(5)
+        self.touched = np.zeros(5, dtype=bool)
+
+    @property
+    def closure(self) -> float:
+        return float(self.digit_closure.mean())
 
     def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
         p = op.params
-        rate = 1.0 / self.duration_s
-        if p.force_feedback and self.stop_at is None and \
-                float(np.max(obs.felt_force_n)) >= p.force_threshold_n:
-            self.stop_at = min(1.0, self.closure + p.grasp_squeeze * (1.0 - self.closure) + 0.05)
-            op.result["contact_closure"] = round(self.closure, 3)
-        limit = 1.0 if self.stop_at is None else self.stop_at
-        self.closure = min(limit, self.closure + rate * dt)
-        op.q20 = self.q20_from + self.closure * (self.q20_goal - self.q20_from)
-        return True if self.closure >= limit else None
+        if p.force_feedback:
+            new = (~self.touched) & (np.asarray(obs.felt_force_n) >= p.force_threshold_n)
+            if new.any():
+                c = self.digit_closure[new]
+                self.digit_limit[new] = np.minimum(1.0, c + p.grasp_squeeze * (1.0 - c) + 0.05)
+                self.touched |= new
+                op.result.setdefault("contact_closure", round(float(c.min()), 3))
+        self.digit_closure = np.minimum(self.digit_limit,
+                                        self.digit_closure + dt / self.duration_s)
+        per_dof = np.repeat(self.digit_closure, 4)  # 4 DoF per digit, thumb first
+        op.q20 = self.q20_from + per_dof * (self.q20_goal - self.q20_from)
+        return True if np.all(self.digit_closure >= self.digit_limit) else None
 
 
 class Hold(Step):
@@ -328,7 +338,8 @@ class ObjectInfo:
 
 #: Sizes a person would estimate by eye. Names are robot/scene object names.
 OBJECTS: dict[str, ObjectInfo] = {
-    "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.0, diameter_m=0.07),
+    # grasp a little above the middle: the little finger (lowest, thumb up) clears the table
+    "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.035, diameter_m=0.07),
     "phone": ObjectInfo(half_width_m=0.006, grasp_height_m=0.0, grip="pinch",
                         diameter_m=0.012),
     "red_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
@@ -362,13 +373,14 @@ def side_grasp_frame(name: str) -> FrameFn:
     return frame
 
 
-def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.02,
+def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.06,
                  frame_fn: FrameFn | None = None, above_m: float = 0.0) -> TargetFn:
     """Palm-centre target beside object ``name``: the palm facing it, ``standoff_m`` away.
 
     The palm faces its frame's −z, so the palm centre goes on the object's +z_palm side; it
-    is shifted back along the fingers by ``lead_m`` so the object sits under the fingers'
-    proximal links, where a power grasp wraps. The frame is ``frame_fn``'s (the wanted
+    is shifted back along the fingers by ``lead_m`` so the object sits in front of the
+    knuckles, under the proximal links, where a power grasp wraps (the palm centre is
+    about 6 cm behind the knuckles of the 1.5× robot hand). The frame is ``frame_fn``'s (the wanted
     grasp orientation) or, without one, the robot palm's as seen when the step starts.
     """
     info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
@@ -441,14 +453,17 @@ def calibration_steps(params: OperatorParams, hand: HandModel,
 def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float) -> list[Step]:
     info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
     d_human = info.diameter_m * ROBOT_TO_HUMAN_SCALE
-    preshape = hand.power_grasp(min(0.15, max(0.09, 1.6 * d_human)))
-    preshape[4:] *= 0.35  # fingers mostly open; the thumb already abducted to the far side
-    preshape[:4] *= 0.6  # thumb part-way: it must not hit the object on the way in
+    # Flat, open hand on the way in (curled fingers would hook the object), the thumb a
+    # little out of the palm plane so that it ends up on the object's far side.
+    preshape = hand.pose("open")
+    preshape[0] = 0.3
     grasp = hand.power_grasp(max(0.01, 0.55 * d_human))  # tighter than the object: squeeze
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
-        # beside and above the object first, turning the hand on the way; then down; then in
+        # away from the object first (the robot may start right above it), then beside and
+        # above it, turning the hand on the way; then down; then in
+        MoveBy("clear", (-0.08, 0.0, 0.08), tol_m=0.03, settle_s=0.0, timeout_s=8.0),
         Reach("approach", _grasp_point(name, 0.15, frame_fn=frame, above_m=0.25), tol_m=0.03,
               settle_s=0.3, timeout_s=25.0, orient=frame),
         Reach("descend", _grasp_point(name, 0.10, frame_fn=frame), tol_m=0.015, settle_s=0.3,
@@ -457,7 +472,7 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
               timeout_s=15.0, speed_scale=0.4),
         CloseHand("grasp", grasp, duration_s=1.8),
         Hold("settle_grip", 0.4),
-        MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0),
+        MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
         Hold("hold", hold_s),
     ]
 

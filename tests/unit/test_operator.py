@@ -153,7 +153,7 @@ def grasp_run():
     def felt(op_):
         step = op_.steps[op_.index]
         closure = getattr(step, "closure", 0.0) if step.name == "grasp" else 0.0
-        return np.full(5, max(0.0, (closure - 0.4) * 10.0))
+        return np.full(5, max(0.0, (closure - 0.4) * 10.0))  # every digit touches together
 
     phases = run(op, loop, 80.0, felt)
     return op, loop, phases
@@ -167,8 +167,9 @@ def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(grasp
     # re-clutching (release, move back, engage) is the only other action, in pairs
     assert set(actions[4:]) <= {"clutch"} and len(actions[4:]) % 2 == 0
     assert len(actions[4:]) // 2 == op.result.get("reclutches", 0)
-    # the robot hand ended up above the grasp point by the lift height
-    assert loop.robot_hand[2] - BOTTLE[2] == pytest.approx(0.12, abs=0.02)
+    # the robot hand ended up above the grasp point (3.5 cm over the bottle's middle) by
+    # the lift height
+    assert loop.robot_hand[2] - BOTTLE[2] == pytest.approx(0.035 + 0.12, abs=0.02)
     # the hand turned toward a side grasp: fingers toward the bottle's azimuth, thumb up
     phi = np.arctan2(BOTTLE[1], BOTTLE[0])
     assert loop.hand_rot[:, 0] @ np.array([np.cos(phi), np.sin(phi), 0.0]) > 0.8
