@@ -182,11 +182,13 @@ class OptimizingMapper(HandMapper):
         u0 = kin.clamp_free(self._u_prev)
         self._best_cost = np.inf
         self._evaluate(u0)  # SLSQP's first point; also where the preconditioner is taken
-        if self._precondition:
+        # The stopping test with the last frame's D: a held pose needs nothing more.
+        skip = self._skip_converged(u0)
+        if self._precondition and not skip:
             # SLSQP starts from an identity Hessian; in z = u / D with D = diag(H)^-1/2 its
             # first steps are Newton-like, which saves iterations (same minimum, same bounds).
             self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
-        if self._skip_converged(u0):
+        if skip:
             self.last_cost = self._best_cost
             self._u_prev = u0.copy()
             return MapResult(kin.expand(u0).copy(), True, time.perf_counter() - t0, 1)

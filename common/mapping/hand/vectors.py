@@ -105,6 +105,11 @@ class VectorTargets:
         self.is_s1 = kind == S1
         self.lambdas = (w.lambda1, w.lambda2, w.lambda3)
         self.eps1_m, self.eps2_m = w.eps1_m, w.eps2_m
+        # h = Hk @ keypoints: +1 at the task keypoint, -1 at the origin, one matmul a frame.
+        self._Hk = np.zeros((group.n, 21))
+        self._Hk[np.arange(group.n), group.human_task] += 1.0
+        self._Hk[np.arange(group.n), group.human_origin] -= 1.0
+        self.rotate = not np.allclose(self.R_robot_human, np.eye(3))
         self.projected = np.zeros(group.n, dtype=bool)
         # Outputs, preallocated.
         self.target_m = np.zeros((group.n, 3))
@@ -117,8 +122,9 @@ class VectorTargets:
 
     def update(self, keypoints_m: np.ndarray) -> None:
         """Targets for one frame of 21 human keypoints (wrist frame) [m]."""
-        g = self.group
-        h = (keypoints_m[g.human_task] - keypoints_m[g.human_origin]) @ self.R_robot_human.T
+        h = self._Hk @ keypoints_m
+        if self.rotate:
+            h = h @ self.R_robot_human.T
         d = np.sqrt(np.einsum("ij,ij->i", h, h))
         self.human_dist_m[:] = d
         # Hysteresis: enter below enter_m, leave only above exit_m, so a pinch holds.
