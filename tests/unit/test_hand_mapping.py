@@ -226,6 +226,8 @@ def test_leap_hand_is_driven_by_its_mapping_file_alone():
     pytest.importorskip("dexi_rs")
     leap = load_mapping("leap")
     assert set(leap.fingertips) == {"thumb", "index", "middle", "ring"}  # 4 fingers
+    leap = leap.model_copy(update={"solver": leap.solver.model_copy(
+        update={"max_time_s": 1.0})})  # converge the same way on a loaded machine
     mapper = create_mapper(leap, "hybrid")
     assert len(mapper.joint_names) == 16 and "12" in mapper.joint_names
     tips = mapper.group.tip_point

@@ -29,7 +29,7 @@ class MapperCounters:
 
     frames: int = 0
     solver_failures: int = 0  # frames answered with the last good solution
-    budget_hits: int = 0  # frames stopped by the per-frame time budget
+    budget_hits: int = 0  # frames stopped by the per-frame budget (time or max_evals)
     rejected_inputs: int = 0  # non-finite or wrongly shaped input, answered with the last q
     evals: int = 0
     extra: dict = field(default_factory=dict)
