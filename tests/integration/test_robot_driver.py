@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from common.config import ZenohConfig
-from common.messages import ArmTarget, HandTarget, RobotState
+from common.messages import ArmTarget, FingertipForce, HandTarget, RobotState
 from common.models import HAND_MAPPER_JOINT_NAMES, ROBOT_JOINT_NAMES, joint_limits_rad
 from common.sim.robot_sim import HOME_SLAVE_ARM_Q_RAD
 from common.transport import (
@@ -333,10 +333,10 @@ def test_control_estop_stops_the_robot_until_reset_and_arm(driver_factory):
 
 def test_state_and_force_rates_and_scene(driver_factory):
     d = driver_factory("auto_arm=true", *RELAXED)
-    got = {"force": 0, "scene": []}
+    got = {"force": [], "scene": []}
 
-    def on_force(_):
-        got["force"] += 1
+    def on_force(sample):
+        got["force"].append(FingertipForce.decode(sample.payload.to_bytes()))
 
     def on_scene(sample):
         from common.messages import SceneState
@@ -344,13 +344,22 @@ def test_state_and_force_rates_and_scene(driver_factory):
 
     subs = [d.session.declare_subscriber(full_key(d.rig, "robot/fingertip_force"), on_force),
             d.session.declare_subscriber(full_key(d.rig, "robot/scene"), on_scene)]
-    n0 = len(d.states)
+    t0 = time.time_ns()
     time.sleep(2.0)
-    n_state, n_force = len(d.states) - n0, got["force"]
     for s in subs:
         s.undeclare()
-    assert n_state / 2.0 >= 95, f"robot/state at {n_state / 2.0:.0f} Hz"
-    assert n_force / 2.0 >= 190, f"robot/fingertip_force at {n_force / 2.0:.0f} Hz"
+
+    def rate_hz(msgs) -> float:
+        """The publisher's own rate: sequence numbers over its publish times (what this
+        process received late or not at all does not count against it)."""
+        return (msgs[-1].seq - msgs[0].seq) / ((msgs[-1].t_ns - msgs[0].t_ns) * 1e-9)
+
+    state_hz = rate_hz([s for _, s in d.since(t0)])
+    force_hz = rate_hz(got["force"])
+    print(f"robot/state {state_hz:.1f} Hz, robot/fingertip_force {force_hz:.1f} Hz")
+    assert state_hz >= 100 * 0.95, f"robot/state at {state_hz:.0f} Hz"
+    assert force_hz >= 200 * 0.95, f"robot/fingertip_force at {force_hz:.0f} Hz"
+    assert got["force"][-1].forces_n.shape == (15,)
     scene = got["scene"][-1]
     assert scene.names == ["table", "bottle"]
     bottle = np.asarray(scene.poses).reshape(-1, 7)[1]
