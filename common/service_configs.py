@@ -39,8 +39,8 @@ class CaptureConfig(ServiceConfig):
     """Replay time scale (2: twice as fast)."""
     replay_loop: bool = False
     """Start the replay over at its end."""
-    control_timeout_s: float = Field(3.0, gt=0.0)
-    """How long the operator waits for a control call (calibrate, clutch) to answer [s]."""
+    control_timeout_s: float = Field(5.0, gt=0.0)
+    """How long a control call (calibrate, clutch) is retried until a service does it [s]."""
 
 
 @register("hand_mapper")

@@ -102,6 +102,11 @@ class Event(NamedTuple):
     action: str
     args: dict[str, Any]
 
+    @property
+    def key(self) -> tuple:
+        """A hashable identity (action and arguments), for acknowledgements."""
+        return (self.action, tuple(sorted(self.args.items())))
+
 
 @dataclass
 class Observation:
@@ -171,6 +176,7 @@ class SimOperator:
         self.steps = list(task)
         self.index = -1
         self.events: list[Event] = []
+        self.acks: dict[tuple, bool] = {}  # control results reported back (calibrations)
         self.result: dict[str, Any] = {"failed_step": None}
         self.finished = False
         self._reach_m = 0.97 * (self.ik.arm.shape.upper_arm_m + self.ik.arm.shape.forearm_m
@@ -188,6 +194,10 @@ class SimOperator:
         if self.index < 0:
             return "start"
         return self.steps[self.index].name
+
+    def acknowledge(self, event: Event, ok: bool) -> None:
+        """The capture service's report of a control action: done (True) or refused."""
+        self.acks[event.key] = ok
 
     def emit(self, action: str, **args: Any) -> None:
         """Queue a control action for the capture service to perform."""

@@ -75,11 +75,18 @@ class Step:
 
 
 class Posture(Step):
-    """Move the joints to a posture (minimum jerk), hold it; optionally emit an event in it."""
+    """Move the joints to a posture (minimum jerk), hold it; optionally emit an event in it.
+
+    With an event (a calibration), the operator keeps holding the pose until the event is
+    acknowledged (:meth:`SimOperator.acknowledge`), asks again every ``retry_s`` if it was
+    refused or unanswered, and fails the step after ``ack_timeout_s``.
+    """
 
     def __init__(self, name: str, q7_rad: np.ndarray, q20_rad: np.ndarray, move_s: float,
-                 hold_s: float, event: Event | None = None, event_at_s: float = 0.0) -> None:
+                 hold_s: float, event: Event | None = None, event_at_s: float = 0.0,
+                 retry_s: float = 2.0, ack_timeout_s: float = 30.0) -> None:
         super().__init__(name)
+        self.retry_s, self.ack_timeout_s = retry_s, ack_timeout_s
         self.q7_goal = np.asarray(q7_rad, float)
         self.q20_goal = np.asarray(q20_rad, float)
         self.move_s, self.hold_s = move_s, hold_s
@@ -90,17 +97,25 @@ class Posture(Step):
         super().start(op, obs)
         op.arm_in_cartesian = False
         self.q7_from, self.q20_from = op.q7.copy(), op.q20.copy()
-        self._sent = False
+        self._sent_at: float | None = None
 
     def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
         t = self.elapsed_s(obs)
         s = _min_jerk(t / self.move_s) if self.move_s > 0 else 1.0
         op.q7 = self.q7_from + s * (self.q7_goal - self.q7_from)
         op.q20 = self.q20_from + s * (self.q20_goal - self.q20_from)
-        if self.event is not None and not self._sent and t >= self.move_s + self.event_at_s:
-            op.events.append(self.event)
-            self._sent = True
-        if t >= self.move_s + self.hold_s:
+        acked = True
+        if self.event is not None:
+            ack = op.acks.get(self.event.key)
+            acked = ack is True
+            due = self._sent_at is None or (ack is False and t - self._sent_at >= self.retry_s)
+            if due and t >= self.move_s + self.event_at_s:
+                op.acks.pop(self.event.key, None)
+                op.events.append(self.event)
+                self._sent_at = t
+            if not acked and t > self.move_s + self.ack_timeout_s:
+                return False
+        if acked and t >= self.move_s + self.hold_s:
             op.hand_cmd_m = op.hand_pos_body_m()
             return True
         return None

@@ -51,6 +51,7 @@ class CaptureService(Service):
         self._next_glove_s = self._next_imu_s = 0.0
         self._seen_state_s = self._seen_scene_s = self._seen_feedback_s = -1.0
         self._events: queue.Queue[Event | None] = queue.Queue()
+        self._acks: queue.Queue[tuple[Event, bool]] = queue.Queue()
         self._worker: threading.Thread | None = None
         self.control_log: list[tuple[str, dict, list[ControlReply]]] = []
 
@@ -102,6 +103,8 @@ class CaptureService(Service):
         if dev is None:
             return
         self._observe(dev)
+        while not self._acks.empty():
+            dev.observe(control_ack=self._acks.get_nowait())
         reading = dev.read(now_s)
         self.phase = reading.status
         if reading.glove_fibres is not None and now_s >= self._next_glove_s:
@@ -144,19 +147,25 @@ class CaptureService(Service):
             if event is None:
                 return
             replies = self.call(event.action, event.args)
-            ok = bool(replies) and all(r.ok for r in replies)
+            ok = _done(replies)
             self.node.metrics.inc(f"control.{event.action}.{'ok' if ok else 'failed'}")
             text = "; ".join(f"{r.message or 'ok'}" for r in replies) or "no answer"
             (log.info if ok else log.warning)("control/%s %s -> %s", event.action,
                                               event.args, text)
             self.control_log.append((event.action, event.args, replies))
+            self._acks.put((event, ok))
 
     def call(self, action: str, args: dict) -> list[ControlReply]:
-        """Ask ``control/<action>`` and collect every service's reply (several may serve it)."""
+        """Ask ``control/<action>`` and collect every service's reply (several may serve it).
+
+        Asks again (for up to ``control_timeout_s``) while no service has done it: the one
+        that should may still be starting (its queryable not declared yet).
+        """
         request = ControlRequest(action=action, args=args).stamped(0)
         replies: list[ControlReply] = []
         deadline = time.monotonic() + self.config.control_timeout_s
-        while not replies and time.monotonic() < deadline:  # the service may still be starting
+        while not _done(replies) and time.monotonic() < deadline:
+            replies = []
             try:
                 for reply in self.node.session.get(self.node.key(f"control/{action}"),
                                                    payload=request.encode(),
@@ -172,9 +181,15 @@ class CaptureService(Service):
             except Exception as exc:  # zenoh errors while shutting down
                 log.debug("control/%s: %s", action, exc)
                 return replies
-            if not replies:
+            if not _done(replies):
                 time.sleep(0.2)
         return replies
+
+
+def _done(replies: list[ControlReply]) -> bool:
+    """True if some service did the action: an ok reply that is not a "nothing to …" one
+    (control/calibrate is served by both mappers; each answers for its own part only)."""
+    return any(r.ok and "nothing to" not in r.message for r in replies)
 
 
 def _has_subscriber(pub) -> bool:

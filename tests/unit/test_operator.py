@@ -132,6 +132,8 @@ def run(op, loop, duration_s, felt_fn=None):
     for k in range(int(duration_s / DT)):
         out = op.tick(loop.obs(k * DT, felt))
         loop.step(out)
+        for ev in out.events:  # the fake mappers did what was asked
+            op.acknowledge(ev, True)
         if felt_fn is not None:
             felt = felt_fn(op)
         if not phases or phases[-1] != out.phase:
@@ -202,9 +204,29 @@ def test_operator_reports_the_step_that_timed_out():
     op = SimOperator(build_task("grasp_bottle", params, default_hand()), params)
     t = 0.0
     for _ in range(int(12 / DT)):  # the robot never gets armed
-        op.tick(Observation(t_s=t, robot_mode="hold"))
+        out = op.tick(Observation(t_s=t, robot_mode="hold"))
+        for ev in out.events:
+            op.acknowledge(ev, ev.action == "calibrate")  # re-arming is refused
         t += DT
     assert op.phase == "failed:wait_robot"
+
+
+def test_calibration_pose_is_held_until_the_mapper_confirms_and_asked_again():
+    params = OperatorParams(calibration_hold_s=1.0)
+    op = SimOperator(build_task("grasp_bottle", params, default_hand()), params)
+    asked = []
+    t = 0.0
+    for _ in range(int(6.0 / DT)):
+        out = op.tick(Observation(t_s=t))
+        for ev in out.events:
+            asked.append(t)
+            op.acknowledge(ev, len(asked) >= 3)  # the arm mapper is not up for the first two
+        t += DT
+        if op.phase != "imu_calibration":
+            break
+    assert len(asked) == 3
+    assert asked[1] - asked[0] == pytest.approx(2.0, abs=0.05)  # asked again after 2 s
+    assert op.phase == "glove_flat" and t == pytest.approx(asked[2], abs=0.05)
 
 
 def test_every_named_task_builds():
