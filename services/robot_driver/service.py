@@ -32,9 +32,12 @@ _STOPPED = (Mode.HOLD, Mode.ESTOP)
 
 
 class _Schedule:
-    """Due times of a periodic publication on the monotonic clock: keeps its rate when
-    control ticks come late (a late tick publishes; a missed period is not made up)."""
+    """Due times of a periodic publication on the monotonic clock. Late control ticks are
+    made up over the following ticks (one publication per tick, each with fresh data) so
+    jitter does not lower the rate; after a stall of more than ``MAX_BEHIND`` periods the
+    schedule restarts instead of bursting."""
 
+    MAX_BEHIND = 3
     __slots__ = ("period_s", "next_s")
 
     def __init__(self, rate_hz: float, now_s: float) -> None:
@@ -45,7 +48,7 @@ class _Schedule:
         if now_s < self.next_s:
             return False
         self.next_s += self.period_s
-        if self.next_s < now_s:
+        if self.next_s < now_s - self.MAX_BEHIND * self.period_s:
             self.next_s = now_s + self.period_s
         return True
 
