@@ -90,10 +90,13 @@ def bench_peer(peer: str, cfg: HandMappingConfig, motion: MotionSet,
     n = len(motion)
     q = np.zeros((n, len(joint_names)))
     wall, cpu = np.zeros(n), np.zeros(n)
-    for t in range(n):
-        c0 = time.thread_time()
-        q[t], wall[t] = p.map(motion.keypoints_m[t])
-        cpu[t] = time.thread_time() - c0
+    try:
+        for t in range(n):
+            c0 = time.thread_time()
+            q[t], wall[t] = p.map(motion.keypoints_m[t])
+            cpu[t] = time.thread_time() - c0
+    except Exception as exc:  # a peer failing mid-run: say so, keep the rest of the report
+        return {f"{peer}_error": f"frame {t}: {type(exc).__name__}: {exc}"}
     out = _percentiles(peer, wall, cpu)
     out.update(_with_prefix(peer, evaluator.evaluate(q)))
     return out
