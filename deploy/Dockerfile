@@ -34,6 +34,14 @@ RUN set -eu; \
         pip install --prefer-binary -r /requirements.txt; \
     fi
 
+# ---- src: the project's sources, gathered on the small base, so the image below takes
+# them in one layer (every layer step costs seconds on a slow storage driver)
+FROM ${BASE_IMAGE} AS src
+COPY pyproject.toml README.md* /src/
+COPY common /src/common
+COPY services /src/services
+COPY benchmarks /src/benchmarks
+
 # ---- the image: the deps venv (one layer, rebuilt only when the wheelhouse or
 # pyproject.toml change), then the project itself from the repo (it is on no index).
 # README.md* tolerates a checkout without it.
@@ -51,10 +59,7 @@ WORKDIR /var/lib/dexteleop
 ENTRYPOINT ["teleop"]
 CMD ["--help"]
 COPY --from=deps /opt/teleop /opt/teleop
-COPY pyproject.toml README.md* /src/
-COPY common /src/common
-COPY services /src/services
-COPY benchmarks /src/benchmarks
+COPY --from=src /src /src
 RUN pip install --no-index --no-deps --no-build-isolation /src \
     && rm -rf /src \
     && python3 -c 'import common.config, services'

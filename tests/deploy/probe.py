@@ -75,6 +75,18 @@ def cmd_put_arm_target(session, args) -> dict:
     return {"sent": sent}
 
 
+def cmd_put(session, args) -> dict:
+    """Put opaque bytes on ``--key`` at ``--rate-hz`` for ``--seconds`` (routing, not decoding)."""
+    pub = session.declare_publisher(full_key(RIG, args.key))
+    end_s = time.monotonic() + args.seconds
+    sent = 0
+    while time.monotonic() < end_s:
+        pub.put(b"probe")
+        sent += 1
+        time.sleep(1.0 / args.rate_hz)
+    return {"sent": sent}
+
+
 def cmd_serve_control(session, args) -> dict:
     """Answer ``control/<action>`` queries for ``--seconds``; count the ones that arrived."""
     got = []
@@ -126,6 +138,7 @@ def cmd_watch_state(session, args) -> dict:
 COMMANDS = {
     "connect": lambda session, args: {},
     "listen": cmd_listen,
+    "put": cmd_put,
     "put-arm-target": cmd_put_arm_target,
     "serve-control": cmd_serve_control,
     "control": cmd_control,
@@ -141,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ca", default="/etc/dexteleop/certs/ca.pem")
     p.add_argument("--connect-timeout-s", type=float, default=5.0)
     p.add_argument("command", choices=sorted(COMMANDS))
-    p.add_argument("--key", default="**", help="listen: key under teleop/<rig>/")
+    p.add_argument("--key", default="**", help="listen, put: key under teleop/<rig>/")
     p.add_argument("--seconds", type=float, default=3.0)
     p.add_argument("--rate-hz", type=float, default=50.0)
     p.add_argument("--q", type=float, default=0.0, help="put-arm-target: every joint [rad]")
