@@ -146,6 +146,7 @@ class SolverConfig(_Strict):
     ftol_abs: float = Field(1e-5, gt=0)  # on the eq 1 cost
     # Diagonal (Gauss-Newton) preconditioning of SLSQP's variables each frame.
     precondition: bool = True
+    precondition_refresh_frames: int = Field(4, ge=1)  # and whenever a projection switches
     xtol_abs_rad: float = Field(1e-4, gt=0)
 
 

@@ -79,6 +79,9 @@ class OptimizingMapper(HandMapper):
         self._cache_valid = False
         s = cfg.solver
         self._precondition = s.precondition
+        self._refresh_D = s.precondition_refresh_frames
+        self._since_D = s.precondition_refresh_frames  # first solve computes it
+        self._proj_at_D = np.zeros(group.n, dtype=bool)
         self._xtol_rad = s.xtol_abs_rad
         self._ftol_abs = s.ftol_abs
         self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
@@ -102,6 +105,7 @@ class OptimizingMapper(HandMapper):
     def reset(self) -> None:
         super().reset()
         self.targets.reset()
+        self._since_D = self._refresh_D
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
 
     # ------------------------------------------------------------------ objective
@@ -187,7 +191,13 @@ class OptimizingMapper(HandMapper):
         if self._precondition and not skip:
             # SLSQP starts from an identity Hessian; in z = u / D with D = diag(H)^-1/2 its
             # first steps are Newton-like, which saves iterations (same minimum, same bounds).
-            self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
+            # H changes slowly: refresh it every few solves, or when a projection switched.
+            self._since_D += 1
+            proj = self.targets.projected
+            if self._since_D >= self._refresh_D or not np.array_equal(proj, self._proj_at_D):
+                self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
+                self._proj_at_D[:] = proj
+                self._since_D = 0
         if skip:
             self.last_cost = self._best_cost
             self._u_prev = u0.copy()
