@@ -268,6 +268,8 @@ class SimOperator:
         if self.robot_rot_target is None or obs.hand_rot is None or dt <= 0.0:
             self._rot_err_rad = 0.0
             return
+        if obs.robot_mode != "running":  # the robot does not follow now: wait for it
+            return
         w_base = rotvec(self.robot_rot_target @ obs.hand_rot.T)  # base frame [rad]
         self._rot_err_rad = float(np.linalg.norm(w_base))
         w_body = self.R_rb.T @ w_base * self.params.visual_gain_per_s
