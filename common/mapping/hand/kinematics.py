@@ -209,6 +209,10 @@ class HandKinematics:
         # M^T [f, p f^T] to [sum f, sum p x f] (6) so the cross product is one matmul.
         self._pf = np.zeros((self.n_points, 12))
         self._pf_outer = self._pf[:, 3:].reshape(self.n_points, 3, 3)
+        # Write a point-loss gradient here (K, 3) and call force_grad_to_q: no copies.
+        self.force_m = self._pf[:, :3]
+        self._force_row = self.force_m[:, None, :]
+        self._pos_col = self.pos_m[:, :, None]
         self._support_T = np.ascontiguousarray(self.support_mask.T)
         C = np.zeros((6, 12))
         C[0, 0] = C[1, 1] = C[2, 2] = 1.0
@@ -263,10 +267,14 @@ class HandKinematics:
         Uses the world-frame joint Jacobian of the last ``update``: a point p moved by joint j
         has velocity v_j + w_j x p, so dL/dq_j = sum_k M_kj (f_k . v_j + (p_k x f_k) . w_j).
         """
-        pf = self._pf
-        pf[:, :3] = force
-        np.multiply(self.pos_m[:, :, None], force[:, None, :], out=self._pf_outer)
-        np.dot(self._C, pf.T @ self.support_mask, out=self._G)
+        if force is not self.force_m:
+            self.force_m[:] = force
+        return self.force_grad_to_q()
+
+    def force_grad_to_q(self) -> np.ndarray:
+        """``point_grad_to_q`` of the loss gradient already written into ``force_m``."""
+        np.multiply(self._pos_col, self._force_row, out=self._pf_outer)
+        np.dot(self._C, self._pf.T @ self.support_mask, out=self._G)
         # data.J is (6, nv): rows 0-2 linear, 3-5 angular, world frame.
         return np.einsum("ij,ij->j", self._G, self.data.J)
 

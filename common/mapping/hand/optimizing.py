@@ -50,7 +50,12 @@ class OptimizingMapper(HandMapper):
         self.group = group
         self.targets = VectorTargets(group, cfg)
         self._incidence = group.incidence
-        self._incidence_T2 = np.ascontiguousarray(2.0 * group.incidence.T)
+        K = kin.n_points
+        self._Q = np.zeros((K, K))
+        self._b = np.zeros((K, 3))
+        self._QP = np.zeros((K, 3))
+        self._c0 = 0.0
+        self._w2_sum = 0.0
         w = cfg.weights
         self._w3 = w.w3
         self._BtB = kin.B.T @ kin.B
@@ -99,6 +104,7 @@ class OptimizingMapper(HandMapper):
         self._opt = opt
         self.last_cost = np.nan
         # One evaluation now, so the first frame does not pay first-call costs in its budget.
+        self._set_quadratic()
         self._evaluate(self._u_prev)
         self._cache_valid = False
 
@@ -122,35 +128,49 @@ class OptimizingMapper(HandMapper):
         return self._cache_f
 
     def _evaluate(self, u: np.ndarray) -> float:
-        """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g``."""
+        """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g``.
+
+        The vector terms sum_i w_i |A_i P - t_i|^2 are the quadratic form
+        0.5 P^T Q P - P^T b + c0 of the point positions P (Q, b, c0 set once a frame by
+        ``_set_quadratic``), whose gradient over P is F = Q P - b.
+        """
         kin = self.kin
         P = kin.update(u)
-        R = self._incidence @ P
-        R -= self.targets.target_m
-        wR = R * self.targets.w1[:, None]
-        cost = float(np.vdot(wR, R))
+        F = kin.force_m
+        np.dot(self._Q, P, out=self._QP)
+        np.subtract(self._QP, self._b, out=F)
+        np.subtract(F, self._b, out=self._QP)
+        cost = 0.5 * float(np.vdot(P, self._QP)) + self._c0
         du = u - self._u_prev
         BtB_du = self._BtB @ du
         cost += self._w3 * float(du @ BtB_du)
+        gq = kin.force_grad_to_q()
         if self._has_term:
             e = kin.q_rad[self._term_q] - self._term_target
-            sq = np.bincount(self._term_group, e * e, minlength=self._n_groups)
-            nrm = np.sqrt(sq + self._delta * self._delta)
+            nrm = np.sqrt(np.bincount(self._term_group, e * e, minlength=self._n_groups)
+                          + self._delta * self._delta)
             w2 = self.targets.w2_s1
-            cost += float(w2 @ (nrm - self._delta))
+            cost += float(w2 @ nrm) - self._delta * self._w2_sum
             self._term_w = (w2 / nrm)[self._term_group]  # IRLS weight, for the preconditioner
-        gq = kin.point_grad_to_q(self._incidence_T2 @ wR)
-        if self._has_term:
             gq[self._term_q] += self._term_w * e
-        g = gq @ kin.B
+        g = self._cache_g
+        np.dot(gq, kin.B, out=g)
         g += (2.0 * self._w3) * BtB_du
-        self._cache_g[:] = g
         if cost < self._best_cost:
             self._best_cost = cost
             self._best_u[:] = u
         self._cache_f = cost
         self._cache_valid = True
         return cost
+
+    def _set_quadratic(self) -> None:
+        """Q, b, c0 of the vector terms for this frame's targets and weights."""
+        A, w, T = self._incidence, self.targets.w1, self.targets.target_m
+        wA = A * w[:, None]
+        np.dot(2.0 * A.T, wA, out=self._Q)
+        np.dot(2.0 * wA.T, T, out=self._b)
+        self._c0 = float(np.einsum("i,ij,ij->", w, T, T))
+        self._w2_sum = float(self.targets.w2_s1.sum()) if self._has_term else 0.0
 
     def _diag_hessian(self) -> np.ndarray:
         """Gauss-Newton diagonal of the cost's Hessian over u at the last evaluation."""
@@ -182,6 +202,7 @@ class OptimizingMapper(HandMapper):
         self.targets.update(keypoints_m)
         if self._has_term:
             self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
+        self._set_quadratic()
         kin = self.kin
         u0 = kin.clamp_free(self._u_prev)
         self._best_cost = np.inf
