@@ -1,6 +1,9 @@
 # dexteleop: the simulated stack, operator side and robot side on separate networks.
 #
 #   deploy/build-image.sh && deploy/make-certs.sh     # once: image + TLS material
+#
+# DEXTELEOP_CERTS (default ./deploy/certs): where make-certs.sh put the TLS material.
+# DEXTELEOP_IMAGE (default dexteleop:local): the image of every service.
 #   docker compose up -d                              # (or docker-compose up -d)
 #
 # operator_net: capture, hand_mapper, arm_mapper, exoskeleton_driver, router-operator
@@ -19,10 +22,10 @@ x-teleop: &teleop
   restart: "no"
 
 x-stack-config: &stack-config ./deploy/config/stack.toml:/etc/dexteleop/stack.toml:ro
-x-ca: &ca ./deploy/certs/ca/cert.pem:/etc/dexteleop/certs/ca.pem:ro
+x-ca: &ca ${DEXTELEOP_CERTS:-./deploy/certs}/ca/cert.pem:/etc/dexteleop/certs/ca.pem:ro
 x-acl: &acl ./deploy/zenoh/access_control.json5:/etc/dexteleop/zenoh/access_control.json5:ro
-x-operator-id: &operator-id ./deploy/certs/operator:/etc/dexteleop/certs/identity:ro
-x-robot-id: &robot-id ./deploy/certs/robot:/etc/dexteleop/certs/identity:ro
+x-operator-id: &operator-id ${DEXTELEOP_CERTS:-./deploy/certs}/operator:/etc/dexteleop/certs/identity:ro
+x-robot-id: &robot-id ${DEXTELEOP_CERTS:-./deploy/certs}/robot:/etc/dexteleop/certs/identity:ro
 
 services:
   # ------------------------------------------------------------------ robot side
@@ -33,7 +36,7 @@ services:
       - *stack-config
       - *ca
       - *acl
-      - ./deploy/certs/router-robot:/etc/dexteleop/certs/identity:ro
+      - ${DEXTELEOP_CERTS:-./deploy/certs}/router-robot:/etc/dexteleop/certs/identity:ro
     networks: [robot_net, wan]
 
   robot_driver:
@@ -59,13 +62,13 @@ services:
     <<: *teleop
     command: [run, router, --config, /etc/dexteleop/stack.toml]
     environment:
-      # the link to the robot side; on two machines: tls/<robot host>:7447
-      TELEOP_ROUTER__ZENOH__CONNECT: '["${ROBOT_ROUTER_ENDPOINT:-tls/router-robot:7447}"]'
+      # the link to the robot side (deploy/compose/operator-only.yml for two machines)
+      TELEOP_ROUTER__ZENOH__CONNECT: '["tls/router-robot:7447"]'
     volumes:
       - *stack-config
       - *ca
       - *acl
-      - ./deploy/certs/router-operator:/etc/dexteleop/certs/identity:ro
+      - ${DEXTELEOP_CERTS:-./deploy/certs}/router-operator:/etc/dexteleop/certs/identity:ro
     networks: [operator_net, wan]
 
   capture:

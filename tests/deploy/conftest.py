@@ -102,15 +102,21 @@ class RunningProbe:
 class Stack:
     """One compose project of docker-compose.yml, and probes attached to its networks."""
 
-    def __init__(self, client, image: str, project: str) -> None:
+    def __init__(self, client, image: str, project: str, overrides: Sequence[str] = (),
+                 env: dict[str, str] | None = None) -> None:
+        """``overrides``: compose files after docker-compose.yml (``deploy/compose/…``);
+        ``env``: variables the compose files interpolate (``ROBOT_HOST`` …)."""
         self.client = client
         self.image = image
         self.project = project
-        self.compose = [*compose_command(), "-p", project, "-f", str(REPO / "docker-compose.yml")]
+        self.env = {**os.environ, "DEXTELEOP_IMAGE": image, **(env or {})}
+        files = ["docker-compose.yml", *overrides]
+        self.compose = [*compose_command(), "-p", project,
+                        *(arg for f in files for arg in ("-f", str(REPO / f)))]
 
     def run_compose(self, *args: str, timeout_s: float = 180.0) -> str:
         proc = subprocess.run([*self.compose, *args], cwd=REPO, capture_output=True, text=True,
-                              timeout=timeout_s, env={**os.environ, "DEXTELEOP_IMAGE": self.image})
+                              timeout=timeout_s, env=self.env)
         if proc.returncode != 0:
             raise AssertionError(f"{' '.join(args)} failed:\n{proc.stdout}\n{proc.stderr}")
         return proc.stdout
@@ -145,11 +151,12 @@ class Stack:
         return containers, networks
 
     def probe(self, network: str, connect: str, identity: str | None, args: Sequence[str],
-              ) -> RunningProbe:
+              extra_hosts: dict[str, str] | None = None) -> RunningProbe:
         """Start ``probe.py`` in a container on ``network`` (a compose network name).
 
         ``identity``: a directory under deploy/certs (``operator``, ``robot``,
-        ``untrusted/operator``) or None for no client certificate.
+        ``untrusted/operator``) or None for no client certificate. ``extra_hosts``: name →
+        address lines for the probe's /etc/hosts (``host-gateway``: the Docker host).
         """
         volumes = {
             str(PROBE_DIR / "probe.py"): {"bind": "/probe/probe.py", "mode": "ro"},
@@ -163,16 +170,19 @@ class Stack:
             self.image, entrypoint=["python3", "/probe/probe.py"],
             command=["--connect", connect, *ident_args, *args],
             network=self.network(network), volumes=volumes, detach=True,
-            labels={PROBE_LABEL: self.project})
+            labels={PROBE_LABEL: self.project}, extra_hosts=extra_hosts or {})
         return RunningProbe(container)
 
     def run_probe(self, network: str, connect: str, identity: str | None,
-                  args: Sequence[str], timeout_s: float = 60.0) -> ProbeResult:
-        return self.probe(network, connect, identity, args).result(timeout_s)
+                  args: Sequence[str], timeout_s: float = 60.0,
+                  extra_hosts: dict[str, str] | None = None) -> ProbeResult:
+        return self.probe(network, connect, identity, args, extra_hosts).result(timeout_s)
 
 
-def make_stack(client, image: str, suffix: str) -> Iterator[Stack]:
-    stack = Stack(client, image, f"dxt{os.getpid()}{suffix}")
+def make_stack(client, image: str, suffix: str, overrides: Sequence[str] = (),
+               env: dict[str, str] | None = None) -> Iterator[Stack]:
+    """A :class:`Stack` with a unique project name, always taken down at the end."""
+    stack = Stack(client, image, f"dxt{os.getpid()}{suffix}", overrides, env)
     try:
         yield stack
     finally:
