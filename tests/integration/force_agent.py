@@ -10,6 +10,8 @@ answers one JSON line per JSON-line request on stdin/stdout:
    "fields": {"forces_n": [...]}}                              one message, NOT validated
   {"op": "frames", "clear": true}       all CAN frames seen: [[t_s, id, data_hex], ...]
   {"op": "feedback"}                    forces of the last operator/feedback seen (or null)
+  {"op": "feedback_src"}                [src_t_ns of the last feedback, whether this agent
+                                        published a FingertipForce with that src_t_ns]
   {"op": "metrics", "service": "exoskeleton_driver", "wait_s": 1.5}
   {"op": "control", "action": "clear_fault"}   a control/<action> query -> [ok, message]
   {"op": "now"}                         wall clock [s]
@@ -17,6 +19,7 @@ answers one JSON line per JSON-line request on stdin/stdout:
 
 from __future__ import annotations
 
+import collections
 import json
 import sys
 import threading
@@ -36,7 +39,8 @@ def main() -> int:
     session = open_session(ZenohConfig(), None)  # a tool on the loopback mesh
     lock = threading.Lock()
     frames: list[list] = []
-    latest: dict[str, object] = {"feedback": None}
+    latest: dict[str, object] = {"feedback": None, "src_t_ns": None}
+    published_src: collections.deque[int] = collections.deque(maxlen=5000)
     metrics: dict[str, dict] = {}
 
     def can_listener() -> None:
@@ -54,6 +58,7 @@ def main() -> int:
             return  # the tests put bad feedback on purpose
         with lock:
             latest["feedback"] = fb.forces_n.tolist()
+            latest["src_t_ns"] = fb.src_t_ns
 
     def on_metrics(sample) -> None:
         m = Metrics.decode(sample.payload.to_bytes())
@@ -77,6 +82,8 @@ def main() -> int:
                 seq += 1
                 msg.stamped(seq)
                 msg.src_t_ns = msg.t_ns
+                with lock:
+                    published_src.append(msg.src_t_ns)
                 force_pub.put(msg.encode())
                 stop.wait(1.0 / rate_hz)
 
@@ -118,6 +125,9 @@ def main() -> int:
         elif op == "feedback":
             with lock:
                 reply = latest["feedback"]
+        elif op == "feedback_src":
+            with lock:
+                reply = [latest["src_t_ns"], latest["src_t_ns"] in published_src]
         elif op == "metrics":
             service = req["service"]
             with lock:

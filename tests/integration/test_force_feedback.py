@@ -146,14 +146,23 @@ def rig(netns, tmp_path_factory):
         chain.stop()
 
 
-def settle(agent: Agent, forces_n: list[float], duration_s: float = 0.5):
-    """Stream forces for a while; return the frames seen in the last 0.2 s."""
+def settle(agent: Agent, forces_n: list[float], duration_s: float = 0.5,
+           window_s: float = 0.3, min_frames: int = 20):
+    """Stream forces for a while; return the frames of the last window_s.
+
+    Waits longer (up to 5 s) while a starved host delivers fewer than min_frames in it.
+    """
     agent.commands()
     agent.call("stream", forces_n=forces_n, rate_hz=200)
     time.sleep(duration_s)
     frames = agent.commands()
-    t_end = frames[-1][0]
-    return [(t, c) for t, c in frames if t > t_end - 0.2]
+    deadline = time.monotonic() + 5.0
+    while True:
+        tail = [(t, c) for t, c in frames if frames and t > frames[-1][0] - window_s]
+        if len(tail) >= min_frames or time.monotonic() > deadline:
+            return tail
+        time.sleep(0.2)
+        frames += agent.commands()
 
 
 def assert_steady_at(frames, expected_n: np.ndarray, min_hits: int = 10) -> None:
@@ -176,6 +185,8 @@ def test_force_arrives_on_can_as_eq9_value(rig):
     agent.call("stop_stream")
     assert_steady_at(tail, eq9(magnitudes))
     np.testing.assert_allclose(agent.call("feedback"), eq9(magnitudes), rtol=1e-9)
+    src_t_ns, ours = agent.call("feedback_src")
+    assert ours, f"feedback src_t_ns {src_t_ns} is not the capture time of a published force"
     # the simulated exoskeleton applies it (its heartbeat reports 0.01 N steps, 20 ms lag)
     assert any(np.allclose(m, eq9(magnitudes), atol=0.006) for _, m in heartbeats), heartbeats
 
@@ -224,7 +235,7 @@ def test_silent_device_drives_zero_force_and_fault_within_heartbeat_timeout(rig)
     time.sleep(0.1)  # a few heartbeats on record before the silence
     chain.signal("device", signal.SIGUSR1)  # fall silent
     try:
-        time.sleep(0.4)
+        time.sleep(0.8)  # timeout + slack, and room for frames after it
         frames, heartbeats = agent.split(agent.call("frames", clear=True))
         status = agent.call("metrics", service="exoskeleton_driver")["values"]
     finally:
@@ -245,7 +256,7 @@ def test_feedback_stops_then_zero_force(rig):
     settle(agent, forces_along([2.0] * 5))
     agent.call("stop_stream")
     t0 = agent.call("now")
-    time.sleep(0.4)
+    time.sleep(0.8)  # timeout + slack, and room for frames after it
     frames = agent.commands()
     late = [c for t, c in frames if t > t0 + FEEDBACK_TIMEOUT_S + SCHED_SLACK_S]
     assert late and all(np.all(c == 0.0) for c in late)
