@@ -216,10 +216,11 @@ def test_nan_and_negative_forces_rejected(rig):
                fields={"forces_n": [-1.0, 0.5, 0.5, 0.5, 0.5]})
     agent.call("put", key="operator/feedback", type="FingertipFeedback",
                fields={"forces_n": [math.nan, 0.5, 0.5, 0.5, 0.5]})
-    time.sleep(0.2)
+    time.sleep(0.5)
     frames = agent.commands()
     agent.call("stop_stream")
-    assert_steady_at(frames, eq9(np.ones(5)))  # only the valid 1 N mapping reached the device
+    # only the valid 1 N mapping reached the device
+    assert_steady_at(frames, eq9(np.ones(5)), min_hits=3)
     after = agent.call("metrics", service="exoskeleton_driver")["counters"]
     after_fm = agent.call("metrics", service="force_mapper")["counters"]
     rejected = "operator/feedback.rejected"
