@@ -8,35 +8,14 @@ the namespace (`ip netns exec NAME ...`) shares one CAN bus — and one loopback
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import uuid
 from collections.abc import Sequence
-from pathlib import Path
 
 
 class NetnsUnavailableError(RuntimeError):
     """Network namespaces cannot be created here (no `ip`, not root, or a sandbox forbids it)."""
-
-
-def current_netns_name() -> str | None:
-    """Name of the named namespace this process runs in, or None (e.g. the host's)."""
-    try:
-        own = os.stat("/proc/self/ns/net")
-    except OSError:
-        return None
-    run = Path("/run/netns")
-    if not run.is_dir():
-        return None
-    for entry in run.iterdir():
-        try:
-            st = entry.stat()
-        except OSError:
-            continue
-        if (st.st_dev, st.st_ino) == (own.st_dev, own.st_ino):
-            return entry.name
-    return None
 
 
 def _ip(*args: str) -> None:
