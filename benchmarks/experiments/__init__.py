@@ -20,7 +20,11 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
+
+# MuJoCo picks its GL backend when it is first imported: before anything imports it.
+os.environ.setdefault("MUJOCO_GL", "egl")
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -124,6 +128,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="Markdown table path ('' to skip)")
     p.add_argument("--no-images", action="store_true", help="no PNGs (tests)")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--raw", default=str(Path(tempfile.gettempdir())
+                                        / "teleop_experiments_raw.json"),
+                   help="where every trial's result is saved before the pictures are made")
+    p.add_argument("--from-raw", metavar="FILE",
+                   help="no trials: rebuild the report and pictures from a --raw file")
     return p
 
 
@@ -168,10 +177,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         items += [(s, "hybrid", 1000 + seed, fb) for fb in (True, False) for s in nonrigid
                   for seed in range(per)]
     loop_plan = _loop_plan(args) if (do10 and loop) else []
-    progress = Progress(len(items) + len(loop_plan), enabled=not args.no_progress)
-    results = _run_items(items, args.jobs, progress)
-    loop_results = _run_loop(loop_plan, args, progress)
-    progress.close()
+    if args.from_raw:
+        raw = json.loads(Path(args.from_raw).read_text())
+        results, loop_results = raw["results"], raw["loop_results"]
+        loop_plan = loop_plan if loop_results else []
+        elapsed_trials_s = raw.get("elapsed_s", 0.0)
+    else:
+        progress = Progress(len(items) + len(loop_plan), enabled=not args.no_progress)
+        results = _run_items(items, args.jobs, progress)
+        loop_results = _run_loop(loop_plan, args, progress)
+        progress.close()
+        elapsed_trials_s = time.monotonic() - t0
+        if args.raw:
+            Path(args.raw).write_text(json.dumps({"results": results,
+                                                  "loop_results": loop_results,
+                                                  "elapsed_s": elapsed_trials_s}))
 
     report: dict = {"success_rate": {}, "ci95": {}, "trials": {}, "successes": {}}
 
@@ -226,14 +246,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     report["quick"] = bool(args.quick)
     report["map_ms_mean"] = {m: _mean([r["map_ms"] for r in fig6 if r["mode"] == m])
                              for m in MODES}
-    report["elapsed_s"] = round(time.monotonic() - t0, 1)
+    report["elapsed_s"] = round(elapsed_trials_s, 1)
 
+    image_errors = []
     if not args.no_images:
-        images += _charts(out_dir, report, MODES)
+        makers = [lambda: _charts(out_dir, report, MODES)]
         if args.figure == "all":
-            images.append(str(_fig5(out_dir)))
-            images.append(str(_snapshots(out_dir, groups)))
+            makers += [lambda: [str(_fig5(out_dir))], lambda: [str(_snapshots(out_dir, groups))]]
+        for make in makers:
+            try:
+                images += make()
+            except Exception as exc:  # a picture must not lose the measured numbers
+                image_errors.append(f"{type(exc).__name__}: {exc}")
     report["images"] = images
+    report["image_errors"] = image_errors
     if args.markdown:
         from benchmarks.experiments.report import write_markdown
 

@@ -79,6 +79,11 @@ class GraspSpec:
             from above rather than along the table.
         yaw_matters: False for round objects (their heading is not varied).
         squeeze: final human power grasp diameter as a fraction of the contact diameter.
+        symmetry_rad: headings this far apart grasp the object alike (pi: the closing line
+            has no sign; pi/2: a square block).
+        grasp_offset_m: where the hand closes, in the object's horizontal frame [m] (its
+            balance point when the origin is not: the flashlight's head is heavy).
+        yaw0_rad: nominal heading of the object on the table [rad].
         xy_m: nominal table position [m] (None: ``TrialConfig.nominal_xy_m``); top grasps sit
             further out, where the arm reaches down over the object comfortably.
     """
@@ -96,6 +101,9 @@ class GraspSpec:
     yaw_matters: bool = True
     squeeze: float = 0.3
     xy_m: tuple[float, float] | None = None
+    symmetry_rad: float = math.pi
+    grasp_offset_m: tuple[float, float] = (0.0, 0.0)
+    yaw0_rad: float = 0.0
 
 
 _TOP_XY_M = (0.68, 0.0)
@@ -104,16 +112,16 @@ GRASP_SPECS: dict[str, GraspSpec] = {
     for s in (
         # Precision grasps: fingertips on a small object, from above.
         GraspSpec("red_block", "red_block", "precision", "pinch_index", "top", 0.03, 0.06,
-                  xy_m=_TOP_XY_M),
+                  xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),
         GraspSpec("flashlight", "flashlight", "precision", "pinch_index", "top", 0.024, 0.04,
-                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M),
+                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.027, 0.0)),
         GraspSpec("green_block", "green_block", "precision", "tripod", "top", 0.03, 0.06,
-                  xy_m=_TOP_XY_M),
+                  xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),
         # Power grasps: fingers and palm around a cylinder-like body, from the side.
         GraspSpec("bottle", "bottle", "power", "power", "side", 0.09, 0.07, standoff_m=0.006,
                   yaw_matters=False),
         GraspSpec("cleanser_bottle", "cleanser_bottle", "power", "power", "side", 0.1, 0.056,
-                  standoff_m=0.006),
+                  standoff_m=0.006, yaw0_rad=math.pi / 2),  # broad face toward the palm
         GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
                   standoff_m=0.006, yaw_matters=False),
         # Non-rigid objects (Fig. 10), power-grasped from the side.
@@ -347,7 +355,13 @@ def _hand_rotation(spec: GraspSpec, obj_xy: np.ndarray, obj_yaw: float, yaw_err:
         d0 = _top_rotation(0.0, spec.hand_pitch_rad) @ grasp_dir
         theta0 = math.atan2(d0[1], d0[0])
         psi = obj_yaw + spec.hand_yaw_rad - theta0 + yaw_err
-        return _top_rotation(psi, spec.hand_pitch_rad)
+        # The closing line has no sign (thumb on either side) and a block has four faces:
+        # of the equivalent headings, take the one with the fingers pointing away from the
+        # robot, as an operator standing behind it would.
+        radial = math.atan2(obj_xy[1], obj_xy[0])
+        step = spec.symmetry_rad
+        k = round((radial - psi) / step)
+        return _top_rotation(psi + k * step, spec.hand_pitch_rad)
     if spec.approach == "side":
         a = np.array([obj_xy[0], obj_xy[1], 0.0])
         a /= np.linalg.norm(a)
@@ -463,8 +477,8 @@ class GraspTrialRunner:
         rng = np.random.default_rng([seed, sum(map(ord, spec.name))])
         nx, ny = spec.xy_m or cfg.nominal_xy_m
         obj_xy = np.array([nx, ny]) + rng.uniform(-1, 1, 2) * cfg.object_xy_noise_m
-        obj_yaw = float(rng.uniform(-1, 1) * cfg.object_yaw_noise_rad) if spec.yaw_matters \
-            else 0.0
+        obj_yaw = spec.yaw0_rad + (float(rng.uniform(-1, 1) * cfg.object_yaw_noise_rad)
+                                   if spec.yaw_matters else 0.0)
         place_err = rng.normal(0.0, cfg.place_pos_noise_m, 3)
         yaw_err = float(rng.normal(0.0, cfg.place_yaw_noise_rad))
         motion = human_grasp_motion(spec, cfg, rng, self._hand)
@@ -478,7 +492,10 @@ class GraspTrialRunner:
                            draw["motion"].grasp_dir)
         g_robot = cfg.alpha * draw["motion"].grasp_point_m
         g_robot = g_robot + np.array([0.0, 0.0, -spec.standoff_m])
-        target = np.array([*draw["obj_xy"], spec.grasp_height_m]) + draw["place_err"]
+        c, s = math.cos(draw["obj_yaw"]), math.sin(draw["obj_yaw"])
+        ox, oy = spec.grasp_offset_m
+        target = np.array([draw["obj_xy"][0] + c * ox - s * oy, draw["obj_xy"][1] + s * ox + c * oy,
+                           spec.grasp_height_m]) + draw["place_err"]
         p_grasp = target - R @ g_robot
         back = R[:, 2] * cfg.pregrasp_m  # away from the palm side
         return {"pre": (p_grasp + back, R), "grasp": (p_grasp, R),
@@ -559,8 +576,10 @@ class GraspTrialRunner:
                         if felt.max() >= cfg.feedback_threshold_n:
                             k_stop = min(n_frames - 1, k_frame + cfg.feedback_squeeze_frames)
                     limit = n_frames - 1 if k_stop is None else k_stop
-                    k_frame = min(k_frame + 1, limit) if phase == "close" else k_frame
-                    target = mapped(k_frame)
+                    k_next = min(k_frame + 1, limit) if phase == "close" else k_frame
+                    if k_next != k_frame:  # a held pose maps to the same target: skip it
+                        k_frame = k_next
+                        target = mapped(k_frame)
                     next_frame_t += frame_dt
                 hand_cmd += np.clip(target - hand_cmd, -vmax, vmax)
                 d.ctrl[sc.hand_u] = hand_cmd
@@ -626,10 +645,15 @@ class GraspTrialRunner:
         if n == 0:
             return 0
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        if sc.flex is None:
+            obj1, obj2 = sc.geom_is_obj[g1], sc.geom_is_obj[g2]
+        else:  # flex contacts name the flex, not a geom (geom = -1)
+            fl = d.contact.flex[:n]
+            obj1, obj2 = fl[:, 0] == sc.flex_id, fl[:, 1] == sc.flex_id
         count = 0
         for geoms in sc.tip_geoms:
             on1, on2 = np.isin(g1, geoms), np.isin(g2, geoms)
-            if np.any((on1 & sc.geom_is_obj[g2]) | (on2 & sc.geom_is_obj[g1])):
+            if np.any((on1 & obj2) | (on2 & obj1)):
                 count += 1
         return count
 
