@@ -175,6 +175,8 @@ class TrialResult(NamedTuple):
     map_ms: float  # mean mapping time per frame
     deformation: float = 0.0  # deformables: largest relative shape change (``_Scene``)
     felt_force_max_n: float = 0.0  # with feedback: strongest eq 9 force the operator felt
+    pinch_vectors: int = -1  # hybrid: S1 (thumb -> finger) vectors projected (eq 2 "pinch")
+    # at the last mapped frame; -1 for modes without projection
 
 
 # ---------------------------------------------------------------------------------------------
@@ -287,8 +289,8 @@ class ArmIK:
         best = (None, np.inf, np.inf)
         if q0 is not None:
             # Continuing a path: stay on the same IK branch whenever it is good enough.
-            best = self._dls(pos_m, rot, np.asarray(q0, float), iters)
-            if best[1] < 1e-3 and best[2] < 1e-2:
+            best = self._dls(pos_m, rot, np.asarray(q0, float), 2 * iters)
+            if best[1] < 5e-3 and best[2] < 5e-2:  # a few mm: well within operator error
                 return best
         for seed in (np.array(s) for s in self.SEEDS):
             q, ep, er = self._dls(pos_m, rot, seed, iters)
@@ -600,10 +602,14 @@ class GraspTrialRunner:
             if frames is not None:
                 frames.append((phase, _copy_data(m, d)))
         final_lift = sc.object_height_m(d) - rest
+        targets = getattr(mapper, "targets", None)
+        pinch = -1
+        if mode == "hybrid" and targets is not None and hasattr(targets, "projected"):
+            pinch = int(np.count_nonzero(targets.projected & targets.is_s1))
         return TrialResult(spec.name, spec.grasp, mode, seed,
                            bool(best_hold >= cfg.hold_required_s), best_lift, best_hold,
                            final_lift, tips_contact, ik_err,
-                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max)
+                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max, pinch)
 
     def _arm_path(self, sc: _Scene, wp: dict) -> tuple[dict[str, np.ndarray], float]:
         """IK along a few waypoints per segment, so joint interpolation stays near the line."""

@@ -115,6 +115,7 @@ class Observation:
     Attributes:
         t_s: session time [s] (monotonic, from the operator's start).
         robot_mode: mode on ``robot/state`` ("" until one arrived).
+        robot_reason: why the robot is in that mode (``RobotState.reason``).
         hand_pos_m: robot palm centre in the robot base frame [m] (None until seen).
         hand_rot: robot palm frame axes (3×3 columns) in the base frame (None until seen).
         objects: name → pose ``[x, y, z, qw, qx, qy, qz]`` in the base frame ([m]).
@@ -123,6 +124,7 @@ class Observation:
 
     t_s: float
     robot_mode: str = ""
+    robot_reason: str = ""
     hand_pos_m: np.ndarray | None = None
     hand_rot: np.ndarray | None = None
     objects: dict[str, np.ndarray] = field(default_factory=dict)
@@ -252,13 +254,20 @@ class SimOperator:
         return quat_from_matrix(R_bh @ HAND_FRAME_IN_PALM.T)
 
     def _watch_robot(self, obs: Observation) -> None:
-        """Re-arm a robot that stopped in hold (a stall, not an e-stop) after 0.3 s."""
-        if obs.robot_mode != "hold" or not self.params.rearm_on_hold:
+        """Re-arm a robot that stopped by itself after 0.3 s, as an operator would: after a
+        hold (commands were late), ``arm``; after a watchdog e-stop (no command for the e-stop
+        timeout), ``reset`` then ``arm``. An e-stop someone pressed stays (its reason names
+        ``control/estop``)."""
+        stalled = obs.robot_mode == "hold" or (
+            obs.robot_mode == "estop" and "control/estop" not in obs.robot_reason)
+        if not stalled or not self.params.rearm_on_hold:
             self._hold_since_s = None
             return
         if self._hold_since_s is None:
             self._hold_since_s = obs.t_s
         if obs.t_s - self._hold_since_s > 0.3 and obs.t_s - self._last_rearm_s > 2.0:
+            if obs.robot_mode == "estop":
+                self.emit("reset")
             self.emit("arm")
             self._last_rearm_s = obs.t_s
             self.result["rearms"] = self.result.get("rearms", 0) + 1

@@ -27,6 +27,7 @@ __all__ = [
     "TASK_NAMES",
     "CloseHand",
     "Engage",
+    "FeelGrip",
     "Hold",
     "MatchRobot",
     "MoveBy",
@@ -320,6 +321,32 @@ class CloseHand(Step):
         return True if np.all(self.digit_closure >= self.digit_limit) else None
 
 
+class FeelGrip(Step):
+    """Before lifting, wait until the grip feels right: the thumb and ``fingers`` others
+    pressing (felt force ≥ the threshold) — the robot's fingers lag the glove. Goes on after
+    ``timeout_s`` anyway (without force feedback there is nothing to feel)."""
+
+    def __init__(self, name: str, fingers: int = 2, timeout_s: float = 3.0,
+                 settle_s: float = 0.3) -> None:
+        super().__init__(name, timeout_s)
+        self.fingers, self.settle_s = fingers, settle_s
+        self._since: float | None = None
+
+    def start(self, op: SimOperator, obs: Observation) -> None:
+        super().start(op, obs)
+        self._since = None
+
+    def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
+        felt = np.asarray(obs.felt_force_n) >= op.params.force_threshold_n
+        if felt[0] and int(felt[1:].sum()) >= self.fingers:
+            self._since = obs.t_s if self._since is None else self._since
+            if obs.t_s - self._since >= self.settle_s:
+                return True
+        else:
+            self._since = None
+        return True if self.timed_out(obs) else None
+
+
 class Hold(Step):
     """Keep still (the arm keeps servoing on its target) for ``duration_s``."""
 
@@ -354,7 +381,7 @@ class ObjectInfo:
 #: Sizes a person would estimate by eye. Names are robot/scene object names.
 OBJECTS: dict[str, ObjectInfo] = {
     # grasp a little above the middle: the little finger (lowest, thumb up) clears the table
-    "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.035, diameter_m=0.07),
+    "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.015, diameter_m=0.07),
     "phone": ObjectInfo(half_width_m=0.006, grasp_height_m=0.0, grip="pinch",
                         diameter_m=0.012),
     "red_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
@@ -472,7 +499,9 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
     # little out of the palm plane so that it ends up on the object's far side.
     preshape = hand.pose("open")
     preshape[0] = 0.3
-    grasp = hand.power_grasp(max(0.01, 0.55 * d_human))  # tighter than the object: squeeze
+    # A little tighter than the object, to squeeze; not so tight that the thumb tip comes
+    # within the hand mapper's pinch distance of a fingertip (it would map to a pinch).
+    grasp = hand.power_grasp(max(0.01, 0.85 * d_human))
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
@@ -483,10 +512,11 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
               settle_s=0.3, timeout_s=25.0, orient=frame),
         Reach("descend", _grasp_point(name, 0.10, frame_fn=frame), tol_m=0.015, settle_s=0.3,
               timeout_s=15.0, speed_scale=0.5),
-        Reach("reach", _grasp_point(name, 0.012, frame_fn=frame), tol_m=0.012, settle_s=0.4,
+        Reach("reach", _grasp_point(name, 0.008, lead_m=0.045, frame_fn=frame), tol_m=0.01,
+              settle_s=0.4,
               timeout_s=15.0, speed_scale=0.4),
         CloseHand("grasp", grasp, duration_s=1.8),
-        Hold("settle_grip", 0.4),
+        FeelGrip("feel_grip"),
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
         Hold("hold", hold_s),
     ]

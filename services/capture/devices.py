@@ -153,7 +153,7 @@ class SimOperatorDevice(Device):
         self._view = RobotHandView()
 
     def observe(self, robot_q_rad: np.ndarray | None = None, robot_mode: str | None = None,
-                objects: dict[str, np.ndarray] | None = None,
+                robot_reason: str | None = None, objects: dict[str, np.ndarray] | None = None,
                 control_ack: tuple[Event, bool] | None = None, **_: Any) -> None:
         if control_ack is not None:
             self.operator.acknowledge(*control_ack)
@@ -161,6 +161,8 @@ class SimOperatorDevice(Device):
             self._obs.hand_pos_m, self._obs.hand_rot = self._view.palm_pose(robot_q_rad)
         if robot_mode is not None:
             self._obs.robot_mode = robot_mode
+        if robot_reason is not None:
+            self._obs.robot_reason = robot_reason
         if objects is not None:
             self._obs.objects = objects
 

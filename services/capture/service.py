@@ -122,7 +122,7 @@ class CaptureService(Service):
         state = self.state_sub.latest
         if state is not None and self.state_sub.latest_rx_s != self._seen_state_s:
             self._seen_state_s = self.state_sub.latest_rx_s
-            dev.observe(robot_q_rad=state.q_rad, robot_mode=state.mode)
+            dev.observe(robot_q_rad=state.q_rad, robot_mode=state.mode, robot_reason=state.reason)
         scene = self.scene_sub.latest
         if scene is not None and self.scene_sub.latest_rx_s != self._seen_scene_s:
             self._seen_scene_s = self.scene_sub.latest_rx_s

@@ -18,7 +18,7 @@ from common.rotations import quat_from_axis_angle, quat_to_matrix
 from common.sim.operator import Observation, OperatorBeliefs, OperatorParams, SimOperator
 from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK
 from common.sim.operator_devices import SimWearables, WearableParams
-from common.sim.operator_tasks import TASK_NAMES, build_task
+from common.sim.operator_tasks import OBJECTS, TASK_NAMES, build_task
 
 DT = 0.01
 BOTTLE = np.array([0.65, 0.10, 0.10])
@@ -169,9 +169,10 @@ def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(grasp
     # re-clutching (release, move back, engage) is the only other action, in pairs
     assert set(actions[4:]) <= {"clutch"} and len(actions[4:]) % 2 == 0
     assert len(actions[4:]) // 2 == op.result.get("reclutches", 0)
-    # the robot hand ended up above the grasp point (3.5 cm over the bottle's middle) by
+    # the robot hand ended up above the grasp point (a little over the bottle's middle) by
     # the lift height
-    assert loop.robot_hand[2] - BOTTLE[2] == pytest.approx(0.035 + 0.12, abs=0.02)
+    grasp_z = BOTTLE[2] + OBJECTS["bottle"].grasp_height_m
+    assert loop.robot_hand[2] - grasp_z == pytest.approx(0.12, abs=0.02)
     # the hand turned toward a side grasp: fingers toward the bottle's azimuth, thumb up
     phi = np.arctan2(BOTTLE[1], BOTTLE[0])
     assert loop.hand_rot[:, 0] @ np.array([np.cos(phi), np.sin(phi), 0.0]) > 0.8
