@@ -211,6 +211,7 @@ class Reach(Step):
     def start(self, op: SimOperator, obs: Observation) -> None:
         super().start(op, obs)
         self._inside_since = None
+        self._active_s = 0.0
         op.speed_scale = self.speed_scale
         if self.orient is not None:
             frame = self.orient(op, obs)
@@ -225,6 +226,8 @@ class Reach(Step):
             goal = self.target(op, obs)
             if goal is not None:
                 op.robot_target_m = np.asarray(goal, float)
+        if obs.robot_mode == "running":
+            self._active_s += dt  # the timeout counts only while the robot follows
         err = op.robot_error_m(obs)
         if err <= self.tol_m:
             if self._inside_since is None:
@@ -233,7 +236,7 @@ class Reach(Step):
                 return True
         else:
             self._inside_since = None
-        if self.timed_out(obs):
+        if self.timeout_s is not None and self._active_s > self.timeout_s:
             return err <= 3.0 * self.tol_m
         return None
 
@@ -397,10 +400,12 @@ ROBOT_TO_HUMAN_SCALE = 1.0 / 1.5  # the robot hand is about 1.5× a human hand (
 
 
 def side_grasp_frame(name: str) -> FrameFn:
-    """Palm frame for grasping upright object ``name`` from the side, like a handshake.
+    """Palm frame for grasping upright object ``name`` from the robot's side, thumb up.
 
-    Fingers horizontal along the line from the robot base to the object, thumb up, so the
-    palm faces the object's left (seen from the base) and the fingers wrap around it.
+    The palm faces the object along the line from the robot base to it, the thumb points up
+    and the fingers run across that line, so they wrap around the object's far side while
+    the thumb closes on its near side (the placement ``common.sim.grasp_trials`` uses for
+    its side power grasps).
     """
 
     def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
@@ -408,9 +413,10 @@ def side_grasp_frame(name: str) -> FrameFn:
         if pose is None:
             return None
         phi = float(np.arctan2(pose[1], pose[0]))
-        x = np.array([np.cos(phi), np.sin(phi), 0.0])
-        y = np.array([0.0, 0.0, 1.0])
-        return np.stack([x, y, np.cross(x, y)], axis=1)
+        radial = np.array([np.cos(phi), np.sin(phi), 0.0])
+        y = np.array([0.0, 0.0, 1.0])  # thumb up
+        z = -radial  # dorsal toward the robot: the palm faces the object
+        return np.stack([np.cross(y, z), y, z], axis=1)
 
     return frame
 
@@ -495,10 +501,9 @@ def calibration_steps(params: OperatorParams, hand: HandModel,
 def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float) -> list[Step]:
     info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
     d_human = info.diameter_m * ROBOT_TO_HUMAN_SCALE
-    # Flat, open hand on the way in (curled fingers would hook the object), the thumb a
-    # little out of the palm plane so that it ends up on the object's far side.
+    # Flat, open hand on the way in: curled fingers would hook the object, and a thumb
+    # out of the palm plane would knock it over before the palm is there.
     preshape = hand.pose("open")
-    preshape[0] = 0.3
     # A little tighter than the object, to squeeze; not so tight that the thumb tip comes
     # within the hand mapper's pinch distance of a fingertip (it would map to a pinch).
     grasp = hand.power_grasp(max(0.01, 0.85 * d_human))
