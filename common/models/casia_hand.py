@@ -173,12 +173,16 @@ def _phalanx(name: str, joint: Joint, pos, length_m: float, radius_m: float, mas
         # Round end of the distal capsule at the fingertip.
         geoms = [capsule_x(f"{name}_geom", 0.0, length_m - radius_m, radius_m, rgba=_LINK_RGBA,
                            friction=_SKIN_FRICTION)]
-        pad_half = (0.30 * length_m, 0.75 * radius_m, 0.0035)
-        pad_x = 0.58 * length_m
-        pad_z = -radius_m + 0.0025  # pad surface 1 mm proud of the capsule's palmar side
-        geoms.append(Geom(f"{tip}_pad", "box", pad_half, pos=(pad_x, 0.0, pad_z),
-                          rgba=_PAD_RGBA, friction=_PAD_FRICTION, condim=4))
-        sites = [Site(tip, pos=(pad_x, 0.0, pad_z - pad_half[2]))]
+        # The pad: a capsule along the phalanx whose palmar line stands 1 mm proud of the
+        # link and which stays inside the link's capsule grown by 1 mm (a flat box pad's
+        # corners stuck out 3-4 mm sideways into the neighbouring finger).
+        pad_r = 0.6 * radius_m
+        pad_surface_z = -radius_m - 0.001
+        pad = capsule_x(f"{tip}_pad", 0.28 * length_m, length_m - radius_m, pad_r,
+                        rgba=_PAD_RGBA, friction=_PAD_FRICTION, condim=4)
+        pad.pos = (pad.pos[0], 0.0, pad_surface_z + pad_r)
+        geoms.append(pad)
+        sites = [Site(tip, pos=(0.58 * length_m, 0.0, pad_surface_z))]
     return Body(name, pos=pos, joint=joint, mass_kg=mass_kg, com=(0.5 * length_m, 0.0, 0.0),
                 inertia_diag=cylinder_inertia(mass_kg, radius_m, length_m, 0), geoms=geoms,
                 sites=sites, gravcomp=gravcomp)

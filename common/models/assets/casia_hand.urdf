@@ -175,15 +175,15 @@
       </geometry>
     </collision>
     <visual name="index_tip_pad">
-      <origin xyz="0.0174 0 -0.0095" rpy="0 -0 0" />
+      <origin xyz="0.0132 0 -0.0058" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.018 0.018 0.007" />
+        <cylinder radius="0.0072" length="0.024" />
       </geometry>
     </visual>
     <collision name="index_tip_pad">
-      <origin xyz="0.0174 0 -0.0095" rpy="0 -0 0" />
+      <origin xyz="0.0132 0 -0.0058" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.018 0.018 0.007" />
+        <cylinder radius="0.0072" length="0.024" />
       </geometry>
     </collision>
   </link>
@@ -296,15 +296,15 @@
       </geometry>
     </collision>
     <visual name="middle_tip_pad">
-      <origin xyz="0.01856 0 -0.009788" rpy="0 -0 0" />
+      <origin xyz="0.014336 0 -0.0059152" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0192 0.018432 0.007" />
+        <cylinder radius="0.0073728" length="0.0254976" />
       </geometry>
     </visual>
     <collision name="middle_tip_pad">
-      <origin xyz="0.01856 0 -0.009788" rpy="0 -0 0" />
+      <origin xyz="0.014336 0 -0.0059152" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0192 0.018432 0.007" />
+        <cylinder radius="0.0073728" length="0.0254976" />
       </geometry>
     </collision>
   </link>
@@ -436,15 +436,15 @@
       </geometry>
     </collision>
     <visual name="ring_tip_pad">
-      <origin xyz="0.01798 0 -0.009212" rpy="0 -0 0" />
+      <origin xyz="0.013984 0 -0.0056848" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0186 0.017568 0.007" />
+        <cylinder radius="0.0070272" length="0.0246624" />
       </geometry>
     </visual>
     <collision name="ring_tip_pad">
-      <origin xyz="0.01798 0 -0.009212" rpy="0 -0 0" />
+      <origin xyz="0.013984 0 -0.0056848" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0186 0.017568 0.007" />
+        <cylinder radius="0.0070272" length="0.0246624" />
       </geometry>
     </collision>
   </link>
@@ -576,15 +576,15 @@
       </geometry>
     </collision>
     <visual name="little_tip_pad">
-      <origin xyz="0.01566 0 -0.00806" rpy="0 -0 0" />
+      <origin xyz="0.012 0 -0.005224" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0162 0.01584 0.007" />
+        <cylinder radius="0.006336" length="0.021552" />
       </geometry>
     </visual>
     <collision name="little_tip_pad">
-      <origin xyz="0.01566 0 -0.00806" rpy="0 -0 0" />
+      <origin xyz="0.012 0 -0.005224" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0162 0.01584 0.007" />
+        <cylinder radius="0.006336" length="0.021552" />
       </geometry>
     </collision>
   </link>
@@ -720,15 +720,15 @@
       </geometry>
     </collision>
     <visual name="thumb_tip_pad">
-      <origin xyz="0.02494 0 -0.010595" rpy="0 -0 0" />
+      <origin xyz="0.0209725 0 -0.006238" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0258 0.0196425 0.007" />
+        <cylinder radius="0.007857" length="0.033579" />
       </geometry>
     </visual>
     <collision name="thumb_tip_pad">
-      <origin xyz="0.02494 0 -0.010595" rpy="0 -0 0" />
+      <origin xyz="0.0209725 0 -0.006238" rpy="0 1.57079632679 -0" />
       <geometry>
-        <box size="0.0258 0.0196425 0.007" />
+        <cylinder radius="0.007857" length="0.033579" />
       </geometry>
     </collision>
   </link>

@@ -77,7 +77,7 @@
                                   <inertial pos="0.015 0 0" mass="0.022" diaginertia="1.584e-06 2.442e-06 2.442e-06" />
                                   <joint name="index_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
                                   <geom name="index_distal_geom" type="capsule" size="0.012 0.009" pos="0.009 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                  <geom name="index_tip_pad" type="box" size="0.009 0.009 0.0035" pos="0.0174 0 -0.0095" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                  <geom name="index_tip_pad" type="capsule" size="0.0072 0.0048" pos="0.0132 0 -0.0058" quat="0.707106781187 0 0.707106781187 0" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
                                   <site name="index_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.0174 0 -0.013" />
                                 </body>
                               </body>
@@ -99,7 +99,7 @@
                                   <inertial pos="0.016 0 0" mass="0.022" diaginertia="1.660944384e-06 2.70780552533e-06 2.70780552533e-06" />
                                   <joint name="middle_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
                                   <geom name="middle_distal_geom" type="capsule" size="0.012288 0.009856" pos="0.009856 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                  <geom name="middle_tip_pad" type="box" size="0.0096 0.009216 0.0035" pos="0.01856 0 -0.009788" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                  <geom name="middle_tip_pad" type="capsule" size="0.0073728 0.005376" pos="0.014336 0 -0.0059152" quat="0.707106781187 0 0.707106781187 0" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
                                   <site name="middle_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01856 0 -0.013288" />
                                 </body>
                               </body>
@@ -125,7 +125,7 @@
                                     <inertial pos="0.0155 0 0" mass="0.022" diaginertia="1.508880384e-06 2.51627352533e-06 2.51627352533e-06" />
                                     <joint name="ring_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
                                     <geom name="ring_distal_geom" type="capsule" size="0.011712 0.009644" pos="0.009644 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                    <geom name="ring_tip_pad" type="box" size="0.0093 0.008784 0.0035" pos="0.01798 0 -0.009212" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                    <geom name="ring_tip_pad" type="capsule" size="0.0070272 0.005304" pos="0.013984 0 -0.0056848" quat="0.707106781187 0 0.707106781187 0" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
                                     <site name="ring_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01798 0 -0.012712" />
                                   </body>
                                 </body>
@@ -151,7 +151,7 @@
                                       <inertial pos="0.0135 0 0" mass="0.022" diaginertia="1.2266496e-06 1.9498248e-06 1.9498248e-06" />
                                       <joint name="little_dip" type="hinge" axis="0 1 0" range="-0.05 1.4" armature="0.001" damping="0.02" />
                                       <geom name="little_distal_geom" type="capsule" size="0.01056 0.00822" pos="0.00822 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                      <geom name="little_tip_pad" type="box" size="0.0081 0.00792 0.0035" pos="0.01566 0 -0.00806" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                      <geom name="little_tip_pad" type="capsule" size="0.006336 0.00444" pos="0.012 0 -0.005224" quat="0.707106781187 0 0.707106781187 0" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
                                       <site name="little_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.01566 0 -0.01156" />
                                     </body>
                                   </body>
@@ -178,7 +178,7 @@
                                     <inertial pos="0.0215 0 0" mass="0.025" diaginertia="2.1434878125e-06 4.92382723958e-06 4.92382723958e-06" />
                                     <joint name="thumb_ip" type="hinge" axis="0 1 0" range="-0.3 1.4" armature="0.0015" damping="0.05" />
                                     <geom name="thumb_distal_geom" type="capsule" size="0.013095 0.0149525" pos="0.0149525 0 0" quat="0.707106781187 0 0.707106781187 0" rgba="0.3 0.31 0.34 1" contype="1" conaffinity="3" friction="1 0.01 0.001" />
-                                    <geom name="thumb_tip_pad" type="box" size="0.0129 0.00982125 0.0035" pos="0.02494 0 -0.010595" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
+                                    <geom name="thumb_tip_pad" type="capsule" size="0.007857 0.0089325" pos="0.0209725 0 -0.006238" quat="0.707106781187 0 0.707106781187 0" rgba="0.08 0.08 0.09 1" contype="1" conaffinity="3" friction="1.5 0.02 0.002" condim="4" />
                                     <site name="thumb_tip" size="0.004" group="4" rgba="1 0.1 0.1 0.8" pos="0.02494 0 -0.014095" />
                                   </body>
                                 </body>
