@@ -55,6 +55,30 @@ def test_hybrid_closes_every_pinch_within_5_mm(results):
     assert results["hybrid"]["failures"] == 0
 
 
+def test_hybrid_has_no_self_collision_on_the_motion_set(results):
+    # MuJoCo contacts between hand bodies on every frame; the pinch contact (thumb pad on the
+    # finger the human pinches) is the only contact allowed, and pinches still close.
+    assert results["hybrid"]["self_collision_frames"] == 0
+    assert results["hybrid"]["pad_contact_frames"] > 0
+    assert results["hybrid"]["pinch_gap_mm_max"] <= 5.0
+
+
+def test_collision_capsules_match_the_hand_model(casia):
+    """The mapping file's capsules are the MuJoCo link capsules (a model edit must follow)."""
+    import mujoco
+
+    from common import models
+
+    mj = models.load_hand_mujoco()
+    for cap in casia.collision.capsules:
+        if cap.digit == "palm":
+            continue
+        geom = mj.geom(f"{cap.name}_geom")
+        assert geom.type == mujoco.mjtGeom.mjGEOM_CAPSULE
+        pad = 0.001 if cap.name.endswith("_distal") else 0.0  # the pad stands 1 mm proud
+        assert cap.radius_m == pytest.approx(geom.size[0] + pad, abs=1e-6), cap.name
+
+
 def test_hybrid_beats_direct_joint_on_pinch_closure(results):
     hybrid, joint = results["hybrid"], results["direct_joint"]
     assert hybrid["pinch_gap_mm_max"] < joint["pinch_gap_mm_max"]

@@ -150,6 +150,44 @@ class SolverConfig(_Strict):
     xtol_abs_rad: float = Field(1e-4, gt=0)
 
 
+class FramePointConfig(_Strict):
+    """A point on the robot: a frame plus an offset in it [m] (no human counterpart)."""
+
+    frame: str
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class CapsuleConfig(_Strict):
+    """A collision capsule: the segment a-b (two points on one rigid link) and its radius."""
+
+    name: str
+    digit: str  # capsules of one digit are never checked against each other
+    # Only checked against these capsules (None: every capsule of another digit); e.g. the
+    # palm, which the knuckles and the thumb's metacarpal touch by construction.
+    only_with: list[str] | None = None
+    a: FramePointConfig
+    b: FramePointConfig
+    radius_m: float = Field(gt=0)
+
+
+class CollisionConfig(_Strict):
+    """Clearance between capsules of different digits, as SLSQP inequality constraints.
+
+    The paper's S3 vectors keep neighbouring joints apart only where the human's are close,
+    and as a target rather than a floor; this is the exact form of the same intent:
+    dist(segment_a, segment_b) >= r_a + r_b + margin_m for every pair of capsules on
+    different digits, except the pinch contact (the thumb's pinch capsule on the pinched
+    finger's, while the human's tips are within S1's enter distance).
+    """
+
+    margin_m: float = Field(0.002, ge=0)  # clearance kept beyond touching
+    # Pairs further apart than this (bounding spheres, at a frame's start) are skipped.
+    broad_phase_m: float = Field(0.015, gt=0)
+    # digit -> its capsule that makes the pinch contact (thumb: the one with the pad).
+    pinch_capsules: dict[str, str] = Field(default_factory=dict)
+    capsules: list[CapsuleConfig] = Field(default_factory=list)
+
+
 class HandMappingConfig(_Strict):
     """One mapping file."""
 
@@ -161,6 +199,8 @@ class HandMappingConfig(_Strict):
     fingertips: dict[str, PointConfig]
     s3: list[tuple[PointConfig, PointConfig]] = Field(default_factory=list)
     joints: list[JointMapConfig] = Field(default_factory=list)
+    # None: no collision term (hybrid then avoids collisions through S3 alone).
+    collision: CollisionConfig | None = None
     weights: WeightsConfig = WeightsConfig()
     solver: SolverConfig = SolverConfig()
     source_path: str | None = None

@@ -14,6 +14,7 @@ import time
 import nlopt
 import numpy as np
 
+from common.mapping.hand.collision import CapsuleCollision, capsule_points
 from common.mapping.hand.config import HandMappingConfig
 from common.mapping.hand.kinematics import HandKinematics
 from common.mapping.hand.mapper import HandMapper, MapResult, register_mode
@@ -37,20 +38,38 @@ class OptimizingMapper(HandMapper):
 
     sets: tuple[int, ...] = (S1, S2, S3, W)
     use_joint_term: bool = True
+    use_collision: bool = True
 
     @classmethod
     def from_config(cls, cfg: HandMappingConfig) -> OptimizingMapper:
         group = build_vector_group(cfg, cls.sets)
-        kin = build_kinematics(cfg, group.points)
-        return cls(cfg, kin, build_joint_map(cfg, kin), group)
+        points = list(group.points)
+        cap_index: list[int] = []
+        if cls.use_collision and cfg.collision is not None and cfg.collision.capsules:
+            where = {(p.frame, p.offset_m): i for i, p in enumerate(points)}
+            for p in capsule_points(cfg.collision):
+                key = (p.frame, p.offset_m)
+                if key not in where:
+                    where[key] = len(points)
+                    points.append(p)
+                cap_index.append(where[key])
+        kin = build_kinematics(cfg, points)
+        return cls(cfg, kin, build_joint_map(cfg, kin), group, cap_index or None)
 
     def __init__(self, cfg: HandMappingConfig, kin: HandKinematics, joint_map: JointMap,
-                 group: VectorGroup) -> None:
+                 group: VectorGroup, capsule_point_index: list[int] | None = None) -> None:
         super().__init__(cfg, kin, joint_map)
         self.group = group
         self.targets = VectorTargets(group, cfg)
-        self._incidence = group.incidence
         K = kin.n_points
+        # Vectors join the group's points; the capsule end points follow them in kin.
+        self._incidence = np.zeros((group.n, K))
+        self._incidence[:, :group.incidence.shape[1]] = group.incidence
+        s1_fingers_all = [f for f, k in zip(group.finger, group.kind, strict=True) if k == S1]
+        self.collision = (
+            CapsuleCollision(cfg.collision, capsule_point_index, K, s1_fingers_all)
+            if capsule_point_index else None)
+        self._s1_mask = group.kind == S1
         self._Q = np.zeros((K, K))
         self._b = np.zeros((K, 3))
         self._QP = np.zeros((K, 3))
@@ -102,6 +121,9 @@ class OptimizingMapper(HandMapper):
         opt.set_maxeval(s.max_evals)
         opt.set_maxtime(s.max_time_s)
         self._opt = opt
+        self._n_con = 0
+        self._con_tol = 1e-4  # [m]: SLSQP's tolerance on the clearance constraints
+        self._best_viol = np.inf
         self.last_cost = np.nan
         # One evaluation now, so the first frame does not pay first-call costs in its budget.
         self._set_quadratic()
@@ -115,6 +137,16 @@ class OptimizingMapper(HandMapper):
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
 
     # ------------------------------------------------------------------ objective
+    def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
+        """NLopt's view of the collision constraints over z = u / D (same cache)."""
+        if not (self._cache_valid and np.array_equal(z, self._cache_z)):
+            self._cache_z[:] = z
+            self._evaluate(z * self._D)
+            np.multiply(self._cache_g, self._D, out=self._gz)
+        result[:] = self._con_val
+        if grad.size > 0:
+            np.multiply(self._con_jac_u, self._D, out=grad)
+
     def _objective(self, z: np.ndarray, grad: np.ndarray) -> float:
         """NLopt's view: the cost over z = u / D, with its gradient."""
         # SLSQP's line search asks for f alone and then for f and grad at the same point:
@@ -156,8 +188,18 @@ class OptimizingMapper(HandMapper):
         g = self._cache_g
         np.dot(gq, kin.B, out=g)
         g += (2.0 * self._w3) * BtB_du
-        if cost < self._best_cost:
-            self._best_cost = cost
+        viol = 0.0
+        if self._n_con:
+            viol = self.collision.constraints(P, kin.point_jacobians(), self._con_val,
+                                              self._con_jac_q)
+            np.dot(self._con_jac_q, kin.B, out=self._con_jac_u)
+        # The best point: feasible (within the constraint tolerance) first, then cheapest.
+        if viol <= self._con_tol:
+            if self._best_viol > self._con_tol or cost < self._best_cost:
+                self._best_cost, self._best_viol = cost, viol
+                self._best_u[:] = u
+        elif viol < self._best_viol:
+            self._best_cost, self._best_viol = cost, viol
             self._best_u[:] = u
         self._cache_f = cost
         self._cache_valid = True
@@ -187,14 +229,48 @@ class OptimizingMapper(HandMapper):
         return H
 
     # ------------------------------------------------------------------ solve
+    def _set_constraints(self, u0: np.ndarray) -> None:
+        """This frame's collision constraints: the capsule pairs near at the warm start."""
+        n = 0
+        if self.collision is not None:
+            P0 = self.kin.update(u0, with_jacobian=False)
+            # Thumb-finger contact is allowed where the human's tips are within S1's enter
+            # distance (not in the hysteresis band above it): that contact is the pinch.
+            t = self.targets
+            n = self.collision.begin_frame(P0, (t.human_dist_m < t.enter_m)[self._s1_mask])
+        if n == self._n_con and n == 0:
+            return
+        self._opt.remove_inequality_constraints()
+        self._n_con = n
+        self._con_val = np.zeros(n)
+        self._con_jac_q = np.zeros((n, self.kin.model.nv))
+        self._con_jac_u = np.zeros((n, self.kin.nu))
+        if n:
+            self._opt.add_inequality_mconstraint(self._constraint, [self._con_tol] * n)
+
     def _skip_converged(self, u0: np.ndarray) -> bool:
         """True if u0 (just evaluated) already meets the stopping test: the decrease a
         Newton step would bring, 0.5 |projected gradient|^2 in the preconditioned variables,
-        is below ftol_abs. A held pose then costs one evaluation instead of an SLSQP run."""
+        is below ftol_abs. A held pose then costs one evaluation instead of an SLSQP run.
+
+        With collision constraints: u0 must be feasible, and the gradient is first projected
+        off the binding constraints' normals (KKT: multipliers >= 0 cancel that part).
+        """
         g = self._cache_g * self._D
         kin = self.kin
         g[(u0 <= kin.u_lower_rad) & (g > 0.0)] = 0.0  # pushing into a limit it sits on
         g[(u0 >= kin.u_upper_rad) & (g < 0.0)] = 0.0
+        if self._n_con:
+            val = self._con_val
+            if float(val.max()) > self._con_tol:
+                return False
+            binding = val > -self._con_tol
+            if binding.any():
+                A = self._con_jac_u[binding] * self._D  # (m, nu) in z
+                lam = np.linalg.lstsq(A.T, -g, rcond=None)[0]
+                if float(lam.min()) < -1e-9:
+                    return False  # the cost pulls away from a constraint: not a minimum
+                g = g + A.T @ lam
         return 0.5 * float(g @ g) < self._ftol_abs
 
     def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
@@ -205,7 +281,8 @@ class OptimizingMapper(HandMapper):
         self._set_quadratic()
         kin = self.kin
         u0 = kin.clamp_free(self._u_prev)
-        self._best_cost = np.inf
+        self._best_cost, self._best_viol = np.inf, np.inf
+        self._set_constraints(u0)
         self._evaluate(u0)  # SLSQP's first point; also where the preconditioner is taken
         # The stopping test with the last frame's D: a held pose needs nothing more.
         skip = self._skip_converged(u0)
@@ -269,3 +346,4 @@ class DirectCartesianMapper(OptimizingMapper):
     mode = "direct_cartesian"
     sets = (W,)
     use_joint_term = False
+    use_collision = False

@@ -1,0 +1,181 @@
+"""Self-collision avoidance for the optimising mapper: a one-sided capsule-capsule penalty.
+
+Every pair of capsules on different digits costs ``weight * h^2`` with
+``h = max(0, r_a + r_b + margin - dist(segment_a, segment_b))``: zero while the links keep
+their clearance, growing smoothly (C1) as they close in, so SLSQP sees one smooth cost. The
+gradient over the segment end points follows from the closest points (envelope theorem: the
+closest-point parameters s, t are held), and reaches the joints through the same point-force
+path as the vector terms (``HandKinematics.force_grad_to_q``).
+
+Per frame a broad phase (bounding spheres at the warm start) keeps only the pairs that can
+come near; a frame with none costs one comparison per evaluation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from common.mapping.hand.config import CollisionConfig
+from common.mapping.hand.errors import MappingConfigError
+from common.mapping.hand.kinematics import PointSpec
+
+# Rows of M = L @ [p1, q1, p2, q2]: d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2.
+_L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.0]])
+_TINY = 1e-12
+
+
+def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
+    """The robot points the capsules need (both ends of each segment)."""
+    pts = []
+    for c in cfg.capsules:
+        pts.append(PointSpec(f"cap_{c.name}_a", c.a.frame, c.a.offset_m))
+        pts.append(PointSpec(f"cap_{c.name}_b", c.b.frame, c.b.offset_m))
+    return pts
+
+
+def segment_distances(P: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Closest points of segment pairs; ``P`` is (4, n, 3) = p1, q1, p2, q2 [m].
+
+    Returns (dist, diff, s, t): the distance (n,), c1 - c2 (n, 3), and the parameters of the
+    closest points c1 = p1 + s (q1 - p1), c2 = p2 + t (q2 - p2). Two alternating clamped
+    minimisations after the unconstrained solution (Ericson's algorithm plus one refinement
+    of t), every pair at once.
+    """
+    M = np.tensordot(_L, P, axes=1)  # (3, n, 3): d1, d2, r
+    G = np.einsum("ank,bnk->abn", M, M)
+    a, b, c, e, f = G[0, 0], G[0, 1], G[0, 2], G[1, 1], G[1, 2]
+    denom = a * e - b * b
+    s = np.clip((b * f - c * e) / np.maximum(denom, _TINY), 0.0, 1.0)
+    t = np.clip((b * s + f) / np.maximum(e, _TINY), 0.0, 1.0)
+    s = np.clip((b * t - c) / np.maximum(a, _TINY), 0.0, 1.0)
+    t = np.clip((b * s + f) / np.maximum(e, _TINY), 0.0, 1.0)
+    diff = M[2] + s[:, None] * M[0] - t[:, None] * M[1]
+    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    return dist, diff, s, t
+
+
+class CapsuleCollision:
+    """The collision term over a hand's capsules; points indexed into the mapper's point list."""
+
+    def __init__(self, cfg: CollisionConfig, point_index: Sequence[int], n_points: int,
+                 pinch_fingers: Sequence[str]) -> None:
+        """Args:
+            cfg: the mapping file's [collision] section.
+            point_index: for each point of ``capsule_points(cfg)``, its row in the mapper's
+                point positions.
+            n_points: rows of the mapper's point positions (K).
+            pinch_fingers: the finger of each S1 vector, in S1 order (for the pinch mask).
+
+        Raises:
+            MappingConfigError: a pinch capsule that is not a capsule.
+        """
+        caps = cfg.capsules
+        names = [c.name for c in caps]
+        for digit, name in cfg.pinch_capsules.items():
+            if name not in names:
+                raise MappingConfigError(
+                    f"collision.pinch_capsules.{digit}: unknown capsule {name!r}; capsules: "
+                    f"{names}")
+        idx = np.asarray(point_index, dtype=int).reshape(len(caps), 2)
+        self._broad_m = cfg.broad_phase_m
+        pa, pb = [], []
+        for i in range(len(caps)):
+            for j in range(i + 1, len(caps)):
+                ci, cj = caps[i], caps[j]
+                if ci.digit == cj.digit:
+                    continue
+                if (ci.only_with is None or cj.name in ci.only_with) and (
+                        cj.only_with is None or ci.name in cj.only_with):
+                    pa.append(i)
+                    pb.append(j)
+        self.pair_names = [(names[i], names[j]) for i, j in zip(pa, pb, strict=True)]
+        pa, pb = np.asarray(pa, dtype=int), np.asarray(pb, dtype=int)
+        self.n_pairs = len(pa)
+        radius = np.array([c.radius_m for c in caps])
+        self._safe_m = radius[pa] + radius[pb] + cfg.margin_m
+        self._radius = radius
+        self._cap_a, self._cap_b = idx[:, 0], idx[:, 1]
+        self._pa, self._pb = pa, pb
+        # (4, n_pairs) point rows of p1, q1, p2, q2.
+        self._ends_all = np.stack([idx[pa, 0], idx[pa, 1], idx[pb, 0], idx[pb, 1]])
+        # Pinch mask: S1 vector k (thumb -> finger) lets the thumb's pinch capsule touch the
+        # finger's while it is projected.
+        thumb = cfg.pinch_capsules.get("thumb")
+        self._pinch_pair = np.full(len(pinch_fingers), -1, dtype=int)
+        for k, finger in enumerate(pinch_fingers):
+            other = cfg.pinch_capsules.get(finger)
+            if thumb is None or other is None:
+                continue
+            pair = {names.index(thumb), names.index(other)}
+            for p in range(self.n_pairs):
+                if {pa[p], pb[p]} == pair:
+                    self._pinch_pair[k] = p
+        self._K = n_points
+        self._allowed = np.ones(self.n_pairs, dtype=bool)
+        # Active set of the current frame (set by ``begin_frame``).
+        self.n_active = 0
+        self._ends = np.zeros(0, dtype=int)
+        self._safe = np.zeros(0)
+
+    def begin_frame(self, P: np.ndarray, pinching: np.ndarray) -> int:
+        """Pick the pairs that can come near this frame (bounding spheres at positions P).
+
+        ``pinching``: per S1 vector, True where the thumb may touch that finger (the pinch).
+        Returns the number of active pairs (constraints this frame).
+        """
+        allowed = self._allowed
+        allowed[:] = True
+        pinch = self._pinch_pair[pinching]
+        allowed[pinch[pinch >= 0]] = False
+        a, b = P[self._cap_a], P[self._cap_b]
+        centre = 0.5 * (a + b)
+        reach = 0.5 * np.sqrt(np.einsum("ij,ij->i", b - a, b - a)) + self._radius
+        gap = centre[self._pa] - centre[self._pb]
+        dist = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        near = allowed & (dist - reach[self._pa] - reach[self._pb] < self._broad_m)
+        act = np.flatnonzero(near)
+        self.n_active = len(act)
+        self.active = act
+        if not self.n_active:
+            return 0
+        self._ends = self._ends_all[:, act].ravel()
+        self._safe = self._safe_m[act]
+        self._w4 = np.zeros((4, self.n_active))
+        return self.n_active
+
+    def constraints(self, P: np.ndarray, point_jac: np.ndarray, value: np.ndarray,
+                    jac_q: np.ndarray) -> float:
+        """SLSQP inequality constraints ``r_a + r_b + margin - dist <= 0`` of the active pairs.
+
+        Args:
+            P: point positions (K, 3) [m]; point_jac: their Jacobians (K, 3, nv).
+            value: out, (n_active,) [m]; jac_q: out, (n_active, nv), d value / d q.
+
+        Returns:
+            the largest value (> 0: a pair closer than its clearance) [m].
+        """
+        n = self.n_active
+        X = P[self._ends].reshape(4, n, 3)
+        dist, diff, s, t = segment_distances(X)
+        np.subtract(self._safe, dist, out=value)
+        w4 = self._w4
+        np.subtract(1.0, s, out=w4[0])
+        w4[1] = s
+        np.subtract(t, 1.0, out=w4[2])
+        np.negative(t, out=w4[3])
+        # d dist / dq = unit . d(c1 - c2)/dq with s, t held (envelope theorem); c1 - c2 is
+        # sum_k w4_k X_k, so each end point k carries w4_k * unit.
+        w4 /= np.maximum(dist, _TINY)
+        U = w4[:, :, None] * diff[None]  # (4, n, 3)
+        Jends = point_jac[self._ends].reshape(4 * n, -1, point_jac.shape[2])
+        np.negative(np.einsum("mi,mij->mj", U.reshape(4 * n, 3), Jends).reshape(4, n, -1)
+                    .sum(axis=0), out=jac_q)
+        return float(value.max())
+
+    def min_clearance_m(self, P: np.ndarray) -> np.ndarray:
+        """Signed clearance dist - r_a - r_b of every allowed pair at positions P (checks)."""
+        X = P[self._ends_all.ravel()].reshape(4, self.n_pairs, 3)
+        dist = segment_distances(X)[0]
+        return dist - self._radius[self._pa] - self._radius[self._pb]
