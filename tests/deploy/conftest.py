@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -52,8 +53,11 @@ def docker_client():
 @pytest.fixture(scope="session")
 def image(docker_client) -> str:
     """The dexteleop image, built (or brought up to date) once per session."""
+    # PYTHON: the wheelhouse is built by this interpreter (3.11, has pip), not by whatever
+    # python3 is first on PATH
     subprocess.run([str(REPO / "deploy" / "build-image.sh")], check=True, cwd=REPO,
-                   env={**os.environ, "IMAGE": IMAGE}, timeout=BUILD_TIMEOUT_S)
+                   env={**os.environ, "IMAGE": IMAGE, "PYTHON": sys.executable},
+                   timeout=BUILD_TIMEOUT_S)
     subprocess.run([str(REPO / "deploy" / "make-certs.sh")], check=True, cwd=REPO, timeout=60)
     return IMAGE
 

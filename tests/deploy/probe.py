@@ -112,21 +112,24 @@ def cmd_control(session, args) -> dict:
 
 
 def cmd_watch_state(session, args) -> dict:
-    """Record robot/state for ``--seconds``: (time, mode, arm q) at most every 50 ms."""
+    """Record robot/state for ``--seconds``: (time, mode, arm q, reason) at most every 50 ms;
+    every mode change is recorded however soon it follows the previous row."""
     rows: list[list] = []
     last = [0.0]
 
     def on_sample(sample) -> None:
         now_s = time.time()
-        if now_s - last[0] < 0.05:
-            return
-        last[0] = now_s
         try:
             state = RobotState.decode(sample.payload.to_bytes())
         except Exception:  # a malformed sample is the stack's bug, not the probe's
-            rows.append([now_s, "undecodable", []])
+            rows.append([now_s, "undecodable", [], ""])
             return
-        rows.append([now_s, state.mode, [float(x) for x in state.q_rad[:ARM_TARGET_DOF]]])
+        changed = not rows or rows[-1][1] != state.mode
+        if now_s - last[0] < 0.05 and not changed:
+            return
+        last[0] = now_s
+        rows.append([now_s, state.mode, [float(x) for x in state.q_rad[:ARM_TARGET_DOF]],
+                     state.reason])
 
     sub = session.declare_subscriber(full_key(RIG, "robot/state"), on_sample)
     _emit({"ready": True})

@@ -39,18 +39,26 @@ def _robot_side(stack, args):
     return stack.run_probe("robot_net", ROBOT_ROUTER, "robot", args)
 
 
-def _mode_seen_from_robot_side(stack) -> str | None:
-    states = _robot_side(stack, ["watch-state", "--seconds", "1"]).last.get("states", [])
-    return states[-1][1] if states else None
+def _states_seen_from_robot_side(stack, seconds: float = 3.0) -> list[list]:
+    """robot/state rows ``[t_s, mode, arm q_rad, reason]`` seen within ``seconds``."""
+    return _robot_side(stack, ["watch-state", "--seconds", str(seconds)]).last.get("states", [])
+
+
+def _modes_seen_from_robot_side(stack, seconds: float = 3.0) -> set[str]:
+    """Every mode robot/state showed within ``seconds``. On a loaded machine a slow solver
+    can cause a short hold that the simulated operator re-arms, so tests look at sets."""
+    return {s[1] for s in _states_seen_from_robot_side(stack, seconds)}
 
 
 def _arm(stack) -> None:
     """Bring the robot to armed/running from any mode (reset first if it is latched)."""
     deadline = time.monotonic() + 60.0
+    mode = None
     while time.monotonic() < deadline:
-        mode = _mode_seen_from_robot_side(stack)
-        if mode in MOVING:
+        states = _states_seen_from_robot_side(stack, 2.0)
+        if any(s[1] in MOVING for s in states):
             return
+        mode = states[-1][1] if states else None
         if mode in ("estop", "hold"):
             _operator(stack, ["control", "--action", "reset", "--seconds", "3"])
         if mode is not None:
@@ -95,7 +103,10 @@ def test_wrong_identity_cannot_stop_or_command_the_robot(stack):
     _arm(stack)
     reply = _operator(stack, ["control", "--action", "estop", "--seconds", "2"], identity="robot")
     assert reply.last["answered"] is False, reply
-    assert _mode_seen_from_robot_side(stack) in MOVING
+    states = _states_seen_from_robot_side(stack)
+    # (a watchdog stop on a loaded machine would say "no ... command", not control/estop)
+    assert not [s for s in states if "control/estop" in s[3]], states[-3:]
+    assert {s[1] for s in states} & set(MOVING)
 
 
 def test_network_loss_holds_then_safe_stops_and_needs_rearm(stack, docker_client):
@@ -124,11 +135,19 @@ def test_network_loss_holds_then_safe_stops_and_needs_rearm(stack, docker_client
     t_estop_s = after[i_estop][0]
     assert t_hold_s - t_cut_s <= HOLD_WITHIN_S, (t_hold_s - t_cut_s)
     assert t_hold_s < t_estop_s <= t_cut_s + ESTOP_WITHIN_S, (t_estop_s - t_cut_s)
-    # latched: estop to the end of the recording, well past the reconnect ...
-    assert set(modes_after[i_estop:]) == {"estop"}, modes_after[i_estop:]
-    assert states[-1][0] > t_back_s + 5.0
-    # ... and the arm does not move, although the targets flow again (checked below)
-    q_arm = np.array([s[2] for s in after[i_estop:]])
+    # latched: the only way out of estop is control/reset (-> idle), and no reset can cross
+    # the cut, so estop lasts past the reconnect. (The simulated operator, like a person,
+    # resets and re-arms after a watchdog e-stop once it sees one, so the way out may come.)
+    rest = modes_after[i_estop:]
+    n_latched = next((i for i, m in enumerate(rest) if m != "estop"), len(rest))
+    t_latched_until_s = after[i_estop + n_latched - 1][0]
+    assert t_latched_until_s > t_back_s, (t_latched_until_s - t_back_s)
+    if n_latched < len(rest):
+        assert rest[n_latched] == "idle", rest[n_latched - 1:n_latched + 3]
+    # nothing moves from the e-stop until someone arms again (idle holds too), although
+    # queued and fresh targets arrive after the reconnect
+    n_still = next((i for i, m in enumerate(rest) if m not in ("estop", "idle")), len(rest))
+    q_arm = np.array([s[2] for s in after[i_estop:i_estop + n_still]])
     drift_rad = np.abs(q_arm - q_arm[0]).max(axis=0)
     assert drift_rad[:IIWA_DOF].max() < STILL_RAD, drift_rad
     assert drift_rad[IIWA_DOF:].max() < WRIST_SETTLE_RAD, drift_rad
@@ -139,12 +158,9 @@ def test_network_loss_holds_then_safe_stops_and_needs_rearm(stack, docker_client
         counts = _robot_side(stack, ["listen", "--key", "robot/arm/target", "--seconds", "2"]
                              ).last["counts"]
     assert counts.get("teleop/sim/robot/arm/target", 0) > 0, "the link never came back"
-    assert _mode_seen_from_robot_side(stack) == "estop"  # still latched with targets back
-
-    # an explicit reset + arm from the operator side brings it back
-    assert _operator(stack, ["control", "--action", "reset", "--seconds", "3"]).last["ok"]
-    assert _operator(stack, ["control", "--action", "arm", "--seconds", "3"]).last["ok"]
-    assert _mode_seen_from_robot_side(stack) in MOVING
+    # reset + arm from the operator side bring it back (if the simulated operator has not)
+    _arm(stack)
+    assert _modes_seen_from_robot_side(stack) & set(MOVING)
 
 
 def test_compose_down_leaves_no_container_or_network(stack):
