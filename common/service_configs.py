@@ -33,6 +33,8 @@ class CaptureConfig(ServiceConfig):
     """The device's own settings, validated by its config class. For ``sim``: ``task``
     (``grasp_bottle``, ``pinch_phone``, ``stack_blocks``, ``grasp_<object>``), ``lift_m``,
     ``hold_s`` and ``operator`` (``common.sim.operator.OperatorParams``)."""
+    device_module: str | None = None
+    """Python module to import first: where a lab's own ``Device`` registers itself."""
     replay_file: str | None = None
     """Session file for the ``replay`` backend (``teleop record --out FILE``)."""
     replay_speed: float = Field(1.0, gt=0.0, le=100.0)

@@ -12,7 +12,8 @@ device's name. A lab adds its own glove or IMU set like this::
         def connect(self): self.serial = open_port(self.config.port)
         def read(self, now_s): return Reading(glove_fibres=parse(self.serial.read(...)))
 
-and selects it with ``[capture] backend = "my_glove"`` and ``[capture.device] port = …``.
+and selects it with ``[capture] device_module = "mylab.glove"`` (imported first, so the
+registration runs), ``backend = "my_glove"`` and ``[capture.device] port = …``.
 The capture service publishes whatever a reading holds: ``operator/glove`` for the 19
 fibres, ``operator/imu`` for the three quaternions, with the capture time as ``src_t_ns``.
 

@@ -9,6 +9,7 @@ waits for replies and must not stall the capture loop.
 
 from __future__ import annotations
 
+import importlib
 import logging
 import queue
 import threading
@@ -80,6 +81,12 @@ class CaptureService(Service):
             self.replayer.start()
             self.phase = "replay"
             return
+        if cfg.device_module:
+            try:
+                importlib.import_module(cfg.device_module)
+            except ImportError as exc:
+                raise ConfigError(f"field 'capture.device_module': cannot import "
+                                  f"{cfg.device_module!r} ({exc}); is it on PYTHONPATH?") from None
         self.device = make_device(cfg.backend, cfg.device)
         self.device.connect()
         self.state_sub = self.node.subscriber("robot/state", RobotState)

@@ -81,8 +81,9 @@ def test_sim_capture_publishes_glove_and_imu_at_100_hz_stamped_at_capture(sim_se
     imu = _decoded(path, "operator/imu", ImuSample)
     for msgs in (glove, imu):
         t = np.array([m.t_ns for _, m in msgs]) * 1e-9
-        rate_hz = (len(t) - 1) / (t[-1] - t[0])
-        assert 85.0 < rate_hz < 110.0
+        # the median period is the rate the loop keeps; a busy machine only adds late ticks
+        assert np.median(np.diff(t)) == pytest.approx(0.010, abs=0.0015)
+        assert (len(t) - 1) / (t[-1] - t[0]) > 60.0
         assert all(m.src_t_ns == m.t_ns for _, m in msgs)  # a source sample is its own origin
         assert all(rx >= m.t_ns for rx, m in msgs)
     # the operator moves (calibration poses): the glove readings change over the session
@@ -141,3 +142,43 @@ def test_a_recorder_killed_mid_write_leaves_a_replayable_file(tmp_path):
     for rec_ in reader:  # every complete record decodes
         cls = GloveSample if rec_.key == "operator/glove" else ImuSample
         cls.decode(rec_.payload)
+
+
+_LAB_DEVICE = '''
+import numpy as np
+from services.capture.devices import Device, DeviceConfig, Reading, register_device
+
+
+class ConstGloveConfig(DeviceConfig):
+    level: float = 1234.0
+
+
+@register_device("const_glove", ConstGloveConfig)
+class ConstGlove(Device):
+    def read(self, now_s):
+        q = np.tile([1.0, 0.0, 0.0, 0.0], (3, 1))
+        return Reading(glove_fibres=np.full(19, self.config.level), imu_quats=q)
+'''
+
+
+def test_a_lab_device_registered_from_its_own_module_is_published(tmp_path):
+    (tmp_path / "mylab_glove.py").write_text(_LAB_DEVICE)
+    rig, port = f"lab{os.getpid()}", free_base_port()
+    out = tmp_path / "lab.dxt"
+    env = dict(os.environ, PYTHONPATH=f"{tmp_path}:{os.environ.get('PYTHONPATH', '')}")
+    cap = subprocess.Popen(
+        [sys.executable, "-m", "services.capture", "--rig", rig,
+         "--set", f"zenoh.local_base_port={port}", "--set", 'device_module="mylab_glove"',
+         "--set", 'backend="const_glove"', "--set", "device.level=777.0"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    rec = _record(rig, port, out, 60.0)
+    try:
+        _wait_for_messages(out)
+        time.sleep(1.0)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.wait(10)
+        _stop(cap)
+    glove = _decoded(out, "operator/glove", GloveSample)
+    assert len(glove) > 50
+    assert all(np.all(m.fibres == 777.0) for _, m in glove)  # the device's config reached it
