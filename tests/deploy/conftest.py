@@ -129,10 +129,11 @@ class Stack:
         self.run_compose("up", "-d", *services)
 
     def down(self) -> None:
-        self.run_compose("down", "--volumes", "--remove-orphans", "--timeout", "5")
+        # probes first: a network with a container still attached cannot be removed
         probes = {"label": f"{PROBE_LABEL}={self.project}"}
         for c in self.client.containers.list(all=True, filters=probes):
             c.remove(force=True)
+        self.run_compose("down", "--volumes", "--remove-orphans", "--timeout", "5")
 
     def network(self, name: str) -> str:
         """The engine's name of the compose network ``name`` (``operator_net`` …)."""
