@@ -123,6 +123,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="`teleop up --duration` per run [s]")
     p.add_argument("--base-port", type=int, default=7700, help="first port for `teleop up`")
     p.add_argument("--jobs", type=int, default=2, help="worker processes for the trials")
+    p.add_argument("--no-sensitivity", dest="sensitivity", action="store_false",
+                   help="skip the hybrid variant with a 15 mm S1 pinch threshold")
     p.add_argument("--out-dir", default=str(REPO / "docs" / "img"), help="where PNGs go")
     p.add_argument("--markdown", default=str(REPO / "docs" / "experiments.md"),
                    help="Markdown table path ('' to skip)")
@@ -153,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps({"figure5": str(path) if path else None}))
         return 0
 
-    from common.sim.grasp_trials import MODES
+    from common.sim.grasp_trials import MODE_VARIANTS, MODES
 
     wanted = set(filter(None, args.objects.split(",")))
 
@@ -170,7 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not specs:
                 continue
             seeds = 1 if args.quick else math.ceil(args.trials / len(specs))
-            items += [(s, m, seed, False) for m in MODES for s in specs for seed in range(seeds)]
+            modes = MODES + (tuple(MODE_VARIANTS) if args.sensitivity and not args.quick else ())
+            items += [(s, m, seed, False) for m in modes for s in specs for seed in range(seeds)]
     nonrigid = pick(NONRIGID_SPECS[:1] if args.quick else NONRIGID_SPECS) if do10 else ()
     if nonrigid:
         per = 1 if args.quick else math.ceil(args.nonrigid_trials / len(nonrigid))
@@ -206,6 +209,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     for mode in MODES:
         for grasp in ("precision", "power"):
             put(f"{mode}_{grasp}", [r for r in fig6 if r["mode"] == mode and r["grasp"] == grasp])
+    for mode in MODE_VARIANTS:  # sensitivity rows, apart from the paper's three methods
+        for grasp in ("precision", "power"):
+            cell = [r for r in fig6 if r["mode"] == mode and r["grasp"] == grasp]
+            if cell:
+                put(f"{mode}_{grasp}", cell)
     per_object: dict = {}
     for r in fig6:
         e = per_object.setdefault(r["spec"], {}).setdefault(r["mode"], [0, 0])
@@ -220,6 +228,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                         else round(100 * (sr[f"hybrid_{g}"] - sr[f"{base}_{g}"]), 1))
         for base in MODES[1:] for g in ("precision", "power")}
 
+    # Why hybrid power grasps fail or hold: eq 2's pinch projection of the S1 vectors.
+    hp = [r for r in fig6 if r["mode"] == "hybrid" and r["grasp"] == "power"
+          and r.get("pinch_vectors", -1) >= 0]
+    pinched = [r for r in hp if r["pinch_vectors"] > 0]
+    report["diagnostics"] = {
+        "hybrid_power_trials_with_pinch_projection": len(pinched),
+        "hybrid_power_trials_checked": len(hp),
+        "successes_with_pinch_projection": sum(1 for r in pinched if r["success"]),
+        "successes_without_pinch_projection": sum(1 for r in hp if r["success"])
+        - sum(1 for r in pinched if r["success"]),
+    }
     nr = [r for r in results if r["grasp"] == "nonrigid"]
     with_fb = [r for r in nr if r["feedback"]]
     without_fb = [r for r in nr if not r["feedback"]]
@@ -320,7 +339,9 @@ def _charts(out_dir: Path, report: dict, modes: tuple[str, ...]) -> list[str]:
     paths = [bar_chart(out_dir / "experiments_fig6_grasp_success.png",
                        "Fig. 6 — grasp success by mapping method (95% Wilson CI)",
                        ["precision", "power"],
-                       {m: [cell(f"{m}_precision"), cell(f"{m}_power")] for m in modes},
+                       {m: [cell(f"{m}_precision"), cell(f"{m}_power")] for m in modes
+                        + tuple(k.removesuffix("_power") for k in report["success_rate"]
+                                if k.startswith("hybrid_s1_") and k.endswith("_power"))},
                        goal={"precision": 0.9, "power": 0.9})]
     keys = ["rigid", "stack", "nonrigid", "nonrigid_without_feedback"]
     labels = ["rigid (loop)", "stack (loop)", "non-rigid\n(feedback)", "non-rigid\n(no feedback)"]

@@ -27,7 +27,8 @@ FIG5_POSES: tuple[tuple[str, str], ...] = (
     ("fist", "fist"),
 )
 _FINGER_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd")
-_MODE_COLOURS = {"hybrid": "#1f77b4", "direct_joint": "#ff7f0e", "direct_cartesian": "#2ca02c"}
+_MODE_COLOURS = {"hybrid": "#1f77b4", "direct_joint": "#ff7f0e", "direct_cartesian": "#2ca02c",
+                 "hybrid_s1_15mm": "#9fb7d3"}
 
 
 def _human_q(hand, spec: str) -> np.ndarray:

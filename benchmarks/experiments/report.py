@@ -36,6 +36,12 @@ def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict
         for g in ("precision", "power"):
             key = f"{m}_{g}"
             lines.append(_row(report, key, f"{m} / {g}", goals.get(key)))
+    variants = [k for k in report["success_rate"] if k.startswith("hybrid_s1_")]
+    if variants:
+        lines += ["", "Sensitivity (not one of the paper's methods): hybrid with eq 2's S1 "
+                  "pinch projection starting at 15 mm instead of the mapping file's value:", "",
+                  "| cell | success | n | 95 % CI (Wilson) | | |", "|---|---|---|---|---|---|"]
+        lines += [_row(report, k, k) for k in variants]
     lines += ["", "Hybrid minus baseline [percentage points]:", "",
               "| baseline | precision | power |", "|---|---|---|"]
     adv = report["hybrid_advantage_pp"]
@@ -43,6 +49,14 @@ def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict
         p, w = adv.get(f"{m}_precision"), adv.get(f"{m}_power")
         lines.append(f"| {m} | {'n/a' if p is None else f'{p:+.0f}'} | "
                      f"{'n/a' if w is None else f'{w:+.0f}'} |")
+    dg = report.get("diagnostics", {})
+    if dg.get("hybrid_power_trials_checked"):
+        n_p = dg["hybrid_power_trials_with_pinch_projection"]
+        n_all = dg["hybrid_power_trials_checked"]
+        lines += ["", f"Hybrid power trials in which eq 2's pinch projection of a thumb→finger "
+                  f"vector was active at the end of the closure: {n_p} of {n_all} "
+                  f"({dg['successes_with_pinch_projection']} of them succeeded; "
+                  f"{dg['successes_without_pinch_projection']} of the other {n_all - n_p})."]
     lines += ["", "Per object (successes / trials):", "",
               "| object | " + " | ".join(modes) + " |", "|---|" + "---|" * len(modes)]
     for obj, d in report["per_object"].items():

@@ -49,6 +49,7 @@ from common.sim.tasks import HOLD_S, LIFT_HEIGHT_M
 __all__ = [
     "GRASP_SPECS",
     "MODES",
+    "MODE_VARIANTS",
     "GraspSpec",
     "GraspTrialRunner",
     "TrialConfig",
@@ -57,6 +58,10 @@ __all__ = [
 ]
 
 MODES: tuple[str, ...] = ("hybrid", "direct_joint", "direct_cartesian")
+#: Sensitivity variants (not the paper's methods): name -> (mode, S1 pinch projection enter
+#: distance [m]). eq 2's threshold ε is not given in the paper; 0.015 m instead of the
+#: mapping file's value shows how much the hybrid power grasps depend on it.
+MODE_VARIANTS: dict[str, tuple[str, float]] = {"hybrid_s1_15mm": ("hybrid", 0.015)}
 PALM_BODY = "palm"  # its frame is the robot wrist frame the hand mapping uses (wrist at 0)
 
 
@@ -456,7 +461,14 @@ class GraspTrialRunner:
             # trial gives the same result on a busy machine.
             cfg = cfg.model_copy(update={"solver": cfg.solver.model_copy(
                 update={"max_time_s": 0.1})})
-            self._mappers[mode] = create_mapper(cfg, mode)
+            base = mode
+            if mode in MODE_VARIANTS:
+                base, enter_m = MODE_VARIANTS[mode]
+                w = cfg.weights
+                s1 = w.s1.model_copy(update={"enter_m": enter_m,
+                                             "exit_m": max(w.s1.exit_m, enter_m + 0.005)})
+                cfg = cfg.model_copy(update={"weights": w.model_copy(update={"s1": s1})})
+            self._mappers[mode] = create_mapper(cfg, base)
         return self._mappers[mode]
 
     def scene(self, obj: str, draw: dict | None = None) -> _Scene:
@@ -604,7 +616,7 @@ class GraspTrialRunner:
         final_lift = sc.object_height_m(d) - rest
         targets = getattr(mapper, "targets", None)
         pinch = -1
-        if mode == "hybrid" and targets is not None and hasattr(targets, "projected"):
+        if targets is not None and hasattr(targets, "projected") and "hybrid" in mode:
             pinch = int(np.count_nonzero(targets.projected & targets.is_s1))
         return TrialResult(spec.name, spec.grasp, mode, seed,
                            bool(best_hold >= cfg.hold_required_s), best_lift, best_hold,
