@@ -506,7 +506,7 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
     preshape = hand.pose("open")
     # A little tighter than the object, to squeeze; not so tight that the thumb tip comes
     # within the hand mapper's pinch distance of a fingertip (it would map to a pinch).
-    grasp = hand.power_grasp(max(0.01, 0.85 * d_human))
+    grasp = hand.power_grasp(max(0.01, 0.75 * d_human))
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
