@@ -152,6 +152,8 @@ def service_argparser(service: str, description: str) -> argparse.ArgumentParser
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint to listen on (repeatable)")
     p.add_argument("--log-level", choices=("debug", "info", "warning", "error"))
+    p.add_argument("--print-config", action="store_true",
+                   help="print the effective config (defaults, file, env, flags) as JSON and exit")
     return p
 
 
@@ -192,6 +194,9 @@ def service_main(service_cls: type[Service], description: str,
     except ConfigError as exc:
         print(f"teleop {service_cls.name}: {exc}", file=sys.stderr)
         return 2
+    if args.print_config:
+        print(config.model_dump_json(indent=2))
+        return 0
     setup_logging(config.log_level)
     try:
         return run_service(service_cls, config)
