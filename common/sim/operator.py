@@ -93,7 +93,7 @@ class OperatorParams(BaseModel):
     robot_wait_s: float = Field(
         30.0, gt=0.0, description="how long to wait for the robot to be armed [s]")
     grasp_squeeze: float = Field(
-        0.5, ge=0.0, le=1.0,
+        0.3, ge=0.0, le=1.0,
         description="extra closure past first felt contact, fraction of what is left (0..1)")
 
 

@@ -383,7 +383,8 @@ class ObjectInfo:
 
 #: Sizes a person would estimate by eye. Names are robot/scene object names.
 OBJECTS: dict[str, ObjectInfo] = {
-    # grasp a little above the middle: the little finger (lowest, thumb up) clears the table
+    # the palm centre a little above the middle: the little finger (lowest, thumb up) clears
+    # the table even when the hand is tilted
     "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.015, diameter_m=0.07),
     "phone": ObjectInfo(half_width_m=0.006, grasp_height_m=0.0, grip="pinch",
                         diameter_m=0.012),
@@ -504,9 +505,10 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
     # Flat, open hand on the way in: curled fingers would hook the object, and a thumb
     # out of the palm plane would knock it over before the palm is there.
     preshape = hand.pose("open")
-    # A little tighter than the object, to squeeze; not so tight that the thumb tip comes
-    # within the hand mapper's pinch distance of a fingertip (it would map to a pinch).
-    grasp = hand.power_grasp(max(0.01, 0.75 * d_human))
+    # A little tighter than the object (0.85 × its human-scale diameter): the digits that
+    # touch stop by feel and squeeze on. Much tighter (0.3–0.6 tried) closes so hard and fast
+    # that the fingers knock the bottle over or slip off it.
+    grasp = hand.power_grasp(max(0.01, 0.85 * d_human))
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
