@@ -86,6 +86,13 @@ def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict
                      "did not complete (excluded from the rates; reasons below). Objects the "
                      "simulated operator has no script for: "
                      f"{', '.join(loop['objects_without_operator_script']) or 'none'}.")
+        lines += ["", "| run | success | lift [m] | hold [s] | e2e latency p99 [ms] |",
+                  "|---|---|---|---|---|"]
+        for r in loop["runs"]:
+            lat = r.get("e2e_latency_p99_ms")
+            lines.append(f"| {r['task']} | {'yes' if r['success'] else 'no'} | "
+                         f"{r['lift_height_m']:.3f} | {r['hold_s']:.1f} | "
+                         f"{'n/a' if lat is None else f'{lat:.0f}'} |")
         errs = sorted({f"{r['task']}: {r['error']}" for r in loop["runs"] if r["error"]})
         if errs:
             lines += [""] + [f"- `{e[:200]}`" for e in errs[:8]]
