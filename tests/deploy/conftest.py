@@ -92,6 +92,11 @@ class RunningProbe:
             time.sleep(0.2)
         raise AssertionError(f"probe not ready within {timeout_s} s: {self.container.logs()!r}")
 
+    def stop(self, timeout_s: float = 60.0) -> ProbeResult:
+        """End a listening probe now (SIGTERM); it still reports what it saw."""
+        self.container.stop(timeout=10)
+        return self.result(timeout_s)
+
     def result(self, timeout_s: float = 60.0) -> ProbeResult:
         status = self.container.wait(timeout=timeout_s)
         out = self.container.logs(stdout=True, stderr=False).decode()

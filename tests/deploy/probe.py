@@ -5,13 +5,15 @@
 It opens a session the way every service does (``common.transport.open_session`` from a
 ``ZenohConfig``), so it exercises the project's TLS settings too. ``--identity none``
 connects with the CA only (no client certificate). Every command prints one JSON line
-on stdout: the tests read the container's log. Exit code 3: could not connect.
+on stdout: the tests read the container's log. Exit code 3: could not connect. SIGTERM
+ends a listening command early, with its report.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import threading
 import time
@@ -24,6 +26,8 @@ from common.transport import call_control, full_key, open_session
 
 RIG = "sim"
 ARM_TARGET_DOF = 9
+#: set by SIGTERM (``docker stop``): the listening commands end early and still report
+STOP = threading.Event()
 
 
 def _session(args: argparse.Namespace):
@@ -41,6 +45,17 @@ def _emit(obj: dict) -> None:
     print(json.dumps(obj), flush=True)
 
 
+def _wait_for_subscriber(pub, timeout_s: float) -> bool:
+    """Wait until the fabric has told this client of a matching subscriber: puts before
+    that are dropped at the source, which would read as the router's doing."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pub.matching_status.matching:
+            return True
+        time.sleep(0.05)
+    return False
+
+
 def cmd_listen(session, args) -> dict:
     """Count samples per key under teleop/<rig>/ for ``--seconds``."""
     counts: dict[str, int] = {}
@@ -53,7 +68,7 @@ def cmd_listen(session, args) -> dict:
 
     sub = session.declare_subscriber(full_key(RIG, args.key), on_sample)
     _emit({"ready": True})
-    time.sleep(args.seconds)
+    STOP.wait(args.seconds)
     sub.undeclare()
     return {"counts": counts}
 
@@ -61,6 +76,7 @@ def cmd_listen(session, args) -> dict:
 def cmd_put_arm_target(session, args) -> dict:
     """Publish valid ArmTargets (all joints at ``--q``) at ``--rate-hz`` for ``--seconds``."""
     pub = session.declare_publisher(full_key(RIG, "robot/arm/target"))
+    matched = _wait_for_subscriber(pub, args.wait_match_s)
     q_rad = np.full(ARM_TARGET_DOF, args.q, dtype=float)
     period_s = 1.0 / args.rate_hz
     end_s = time.monotonic() + args.seconds
@@ -72,19 +88,20 @@ def cmd_put_arm_target(session, args) -> dict:
         pub.put(msg.encode())
         sent += 1
         time.sleep(period_s)
-    return {"sent": sent}
+    return {"sent": sent, "matched": matched}
 
 
 def cmd_put(session, args) -> dict:
     """Put opaque bytes on ``--key`` at ``--rate-hz`` for ``--seconds`` (routing, not decoding)."""
     pub = session.declare_publisher(full_key(RIG, args.key))
+    matched = _wait_for_subscriber(pub, args.wait_match_s)
     end_s = time.monotonic() + args.seconds
     sent = 0
     while time.monotonic() < end_s:
         pub.put(b"probe")
         sent += 1
         time.sleep(1.0 / args.rate_hz)
-    return {"sent": sent}
+    return {"sent": sent, "matched": matched}
 
 
 def cmd_serve_control(session, args) -> dict:
@@ -97,7 +114,7 @@ def cmd_serve_control(session, args) -> dict:
 
     q = session.declare_queryable(full_key(RIG, f"control/{args.action}"), on_query)
     _emit({"ready": True})
-    time.sleep(args.seconds)
+    STOP.wait(args.seconds)
     q.undeclare()
     return {"queries": len(got)}
 
@@ -133,7 +150,7 @@ def cmd_watch_state(session, args) -> dict:
 
     sub = session.declare_subscriber(full_key(RIG, "robot/state"), on_sample)
     _emit({"ready": True})
-    time.sleep(args.seconds)
+    STOP.wait(args.seconds)
     sub.undeclare()
     return {"states": rows}
 
@@ -162,7 +179,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate-hz", type=float, default=50.0)
     p.add_argument("--q", type=float, default=0.0, help="put-arm-target: every joint [rad]")
     p.add_argument("--action", default="arm")
+    p.add_argument("--wait-match-s", type=float, default=5.0,
+                   help="put, put-arm-target: wait this long for a subscriber to be known")
     args = p.parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: STOP.set())
     try:
         session = _session(args)
     except Exception as exc:  # ConfigError carries Zenoh's reason

@@ -7,6 +7,8 @@ crossed both routers and the ``wan`` link.
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from tests.deploy.conftest import OPERATOR_ROUTER, ROBOT_ROUTER, make_stack
@@ -47,28 +49,31 @@ def test_plain_tcp_is_refused(routers):
 
 def test_only_operator_targets_reach_the_robot_side(routers):
     listener = routers.probe("robot_net", ROBOT_ROUTER, "robot",
-                             ["listen", "--key", "robot/arm/target", "--seconds", "12"])
+                             ["listen", "--key", "robot/arm/target", "--seconds", "120"])
     listener.wait_ready()
     # the wrong identity first: a valid certificate of the deployment, but CN=robot
     intruder = routers.run_probe("operator_net", OPERATOR_ROUTER, "robot",
                                  ["put-arm-target", "--seconds", "1", "--rate-hz", "20"])
     operator = routers.run_probe("operator_net", OPERATOR_ROUTER, "operator",
                                  ["put-arm-target", "--seconds", "1", "--rate-hz", "20"])
-    got = listener.result().last["counts"].get("teleop/sim/robot/arm/target", 0)
-    assert intruder.last["sent"] > 0 and operator.last["sent"] > 0
+    time.sleep(1.0)  # the last targets on their way
+    got = listener.stop().last["counts"].get("teleop/sim/robot/arm/target", 0)
+    # both knew of the subscriber (the router forwards declarations to either role), so a
+    # missing target was dropped by the router, not at the source
+    assert intruder.last["matched"] and operator.last["matched"], (intruder.last, operator.last)
     # every operator target crossed both routers; not one of the intruder's did
     assert got == operator.last["sent"], (got, operator.last, intruder.last)
 
 
 def test_robot_identity_cannot_call_control(routers):
     server = routers.probe("robot_net", ROBOT_ROUTER, "robot",
-                           ["serve-control", "--action", "estop", "--seconds", "14"])
+                           ["serve-control", "--action", "estop", "--seconds", "120"])
     server.wait_ready()
     from_robot_side = routers.run_probe("robot_net", ROBOT_ROUTER, "robot",
                                         ["control", "--action", "estop", "--seconds", "2"])
     from_operator = routers.run_probe("operator_net", OPERATOR_ROUTER, "operator",
                                       ["control", "--action", "estop", "--seconds", "3"])
-    served = server.result().last["queries"]
+    served = server.stop().last["queries"]
     assert from_operator.last["answered"] is True, from_operator
     assert from_robot_side.last["answered"] is False, from_robot_side
     assert served == 1  # the robot identity's query never reached the queryable
@@ -77,9 +82,10 @@ def test_robot_identity_cannot_call_control(routers):
 def test_robot_identity_may_report_state_to_the_operator_side(routers):
     # the other half of the policy: what the robot side publishes reaches the operator side
     listener = routers.probe("operator_net", OPERATOR_ROUTER, "operator",
-                             ["listen", "--key", "robot/state", "--seconds", "10"])
+                             ["listen", "--key", "robot/state", "--seconds", "120"])
     listener.wait_ready()
     robot = routers.run_probe("robot_net", ROBOT_ROUTER, "robot",
                               ["put", "--key", "robot/state", "--seconds", "1", "--rate-hz", "20"])
-    got = listener.result().last["counts"].get("teleop/sim/robot/state", 0)
-    assert robot.last["sent"] > 0 and got == robot.last["sent"], (got, robot.last)
+    time.sleep(1.0)
+    got = listener.stop().last["counts"].get("teleop/sim/robot/state", 0)
+    assert robot.last["matched"] and got == robot.last["sent"], (got, robot.last)
