@@ -149,7 +149,9 @@ def bar_chart(path: str | Path, title: str, groups: Sequence[str],
                 continue
             ax.bar(x, 100 * rate, width * 0.92, color=_MODE_COLOURS.get(name, "#1f77b4"),
                    label=name if x == xs[0] else None)
-            ax.errorbar(x, 100 * rate, yerr=[[100 * (rate - lo)], [100 * (hi - rate)]],
+            # max(0, ...): the interval holds the rate; only rounding can put it outside.
+            ax.errorbar(x, 100 * rate, yerr=[[100 * max(0.0, rate - lo)],
+                                             [100 * max(0.0, hi - rate)]],
                         color="k", capsize=3, lw=1)
             ax.text(x, 100 * hi + 2, f"{100 * rate:.0f}%\nn={n}", ha="center", fontsize=7)
     if goal:

@@ -32,4 +32,6 @@ def wilson(successes: int, trials: int, z: float = Z95) -> Rate:
     z2n = z * z / trials
     centre = (p + 0.5 * z2n) / (1.0 + z2n)
     half = z * math.sqrt(p * (1.0 - p) / trials + 0.25 * z * z / (trials * trials)) / (1.0 + z2n)
-    return Rate(successes, trials, p, max(0.0, centre - half), min(1.0, centre + half))
+    # Clamp to [0, 1] and around p: rounding alone must not put p outside its interval.
+    return Rate(successes, trials, p, min(p, max(0.0, centre - half)),
+                max(p, min(1.0, centre + half)))

@@ -18,6 +18,10 @@ def test_wilson_interval_matches_textbook_values():
     zero = wilson(0, 20)
     assert zero.low == 0.0 and zero.high == pytest.approx(0.1611, abs=1e-4)
     assert wilson(0, 0).rate is None
+    for n in range(1, 30):  # the interval always holds the observed rate, inside [0, 1]
+        for k in range(n + 1):
+            r = wilson(k, n)
+            assert 0.0 <= r.low <= r.rate <= r.high <= 1.0
     with pytest.raises(ValueError):
         wilson(3, 2)
 
