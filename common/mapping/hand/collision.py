@@ -26,6 +26,12 @@ _L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.
 _TINY = 1e-12
 
 
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """x clipped to [0, 1] in place (two ufunc calls; np.clip's wrapper costs more)."""
+    np.maximum(x, 0.0, out=x)
+    return np.minimum(x, 1.0, out=x)
+
+
 def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
     """The robot points the capsules need (both ends of each segment)."""
     pts = []
@@ -43,14 +49,18 @@ def segment_distances(P: np.ndarray) -> tuple[np.ndarray, ...]:
     minimisations after the unconstrained solution (Ericson's algorithm plus one refinement
     of t), every pair at once.
     """
-    M = np.tensordot(_L, P, axes=1)  # (3, n, 3): d1, d2, r
+    M = (_L @ P.reshape(4, -1)).reshape(3, -1, 3)  # d1, d2, r
     G = np.einsum("ank,bnk->abn", M, M)
     a, b, c, e, f = G[0, 0], G[0, 1], G[0, 2], G[1, 1], G[1, 2]
-    denom = a * e - b * b
-    s = np.clip((b * f - c * e) / np.maximum(denom, _TINY), 0.0, 1.0)
-    t = np.clip((b * s + f) / np.maximum(e, _TINY), 0.0, 1.0)
-    s = np.clip((b * t - c) / np.maximum(a, _TINY), 0.0, 1.0)
-    t = np.clip((b * s + f) / np.maximum(e, _TINY), 0.0, 1.0)
+    np.maximum(a, _TINY, out=a)
+    np.maximum(e, _TINY, out=e)
+    s = b * f
+    s -= c * e
+    s /= np.maximum(a * e - b * b, _TINY)
+    _clip01(s)
+    t = _clip01((b * s + f) / e)
+    s = _clip01((b * t - c) / a)
+    t = _clip01((b * s + f) / e)
     diff = M[2] + s[:, None] * M[0] - t[:, None] * M[1]
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     return dist, diff, s, t
@@ -114,13 +124,15 @@ class CapsuleCollision:
                     self._pinch_pair[k] = p
         self._K = n_points
         self._allowed = np.ones(self.n_pairs, dtype=bool)
+        self._active_mask = np.zeros(self.n_pairs, dtype=bool)
         # Active set of the current frame (set by ``begin_frame``).
         self.n_active = 0
         self._ends = np.zeros(0, dtype=int)
         self._safe = np.zeros(0)
 
     def begin_frame(self, P: np.ndarray, pinching: np.ndarray) -> int:
-        """Pick the pairs that can come near this frame (bounding spheres at positions P).
+        """Pick the pairs that can come near this frame: clearance below ``broad_phase_m``
+        at positions P (the warm start).
 
         ``pinching``: per S1 vector, True where the thumb may touch that finger (the pinch).
         Returns the number of active pairs (constraints this frame).
@@ -129,17 +141,29 @@ class CapsuleCollision:
         allowed[:] = True
         pinch = self._pinch_pair[pinching]
         allowed[pinch[pinch >= 0]] = False
-        a, b = P[self._cap_a], P[self._cap_b]
-        centre = 0.5 * (a + b)
-        reach = 0.5 * np.sqrt(np.einsum("ij,ij->i", b - a, b - a)) + self._radius
-        gap = centre[self._pa] - centre[self._pb]
-        dist = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-        near = allowed & (dist - reach[self._pa] - reach[self._pb] < self._broad_m)
-        act = np.flatnonzero(near)
+        near = allowed & (self._clearance(P) < self._broad_m)
+        self._active_mask = near
+        return self._set_active(near)
+
+    def extend(self, P: np.ndarray) -> int:
+        """Activate the allowed pairs that intrude into their clearance at P (a solution) but
+        were left out (the solver moved further than the selection foresaw); returns how
+        many."""
+        new = self._allowed & ~self._active_mask & (self._clearance(P) < 0.0)
+        n_new = int(new.sum())
+        if n_new:
+            self._active_mask |= new
+            self._set_active(self._active_mask)
+        return n_new
+
+    def _clearance(self, P: np.ndarray) -> np.ndarray:
+        X = P[self._ends_all.ravel()].reshape(4, self.n_pairs, 3)
+        return segment_distances(X)[0] - self._safe_m
+
+    def _set_active(self, mask: np.ndarray) -> int:
+        act = np.flatnonzero(mask)
         self.n_active = len(act)
         self.active = act
-        if not self.n_active:
-            return 0
         self._ends = self._ends_all[:, act].ravel()
         self._safe = self._safe_m[act]
         self._w4 = np.zeros((4, self.n_active))

@@ -181,8 +181,8 @@ class CollisionConfig(_Strict):
     """
 
     margin_m: float = Field(0.002, ge=0)  # clearance kept beyond touching
-    # Pairs further apart than this (bounding spheres, at a frame's start) are skipped.
-    broad_phase_m: float = Field(0.015, gt=0)
+    # Pairs with more clearance than this at a frame's warm start are not constrained in it.
+    broad_phase_m: float = Field(0.008, gt=0)
     # digit -> its capsule that makes the pinch contact (thumb: the one with the pad).
     pinch_capsules: dict[str, str] = Field(default_factory=dict)
     capsules: list[CapsuleConfig] = Field(default_factory=list)

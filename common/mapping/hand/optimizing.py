@@ -123,6 +123,10 @@ class OptimizingMapper(HandMapper):
         self._opt = opt
         self._n_con = 0
         self._con_tol = 1e-4  # [m]: SLSQP's tolerance on the clearance constraints
+        self._last_feasible = False  # the last answer met every clearance
+        self._max_resolves = 3  # SLSQP re-runs a frame with newly met pairs as constraints
+        self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
+                             else np.inf)
         self._best_viol = np.inf
         self.last_cost = np.nan
         # One evaluation now, so the first frame does not pay first-call costs in its budget.
@@ -240,6 +244,9 @@ class OptimizingMapper(HandMapper):
             n = self.collision.begin_frame(P0, (t.human_dist_m < t.enter_m)[self._s1_mask])
         if n == self._n_con and n == 0:
             return
+        self._install_constraints(n)
+
+    def _install_constraints(self, n: int) -> None:
         self._opt.remove_inequality_constraints()
         self._n_con = n
         self._con_val = np.zeros(n)
@@ -247,6 +254,30 @@ class OptimizingMapper(HandMapper):
         self._con_jac_u = np.zeros((n, self.kin.nu))
         if n:
             self._opt.add_inequality_mconstraint(self._constraint, [self._con_tol] * n)
+
+    def _run_slsqp(self, u0: np.ndarray) -> tuple[int, int]:
+        """One SLSQP run from u0 (already evaluated); returns (nlopt code, evaluations)."""
+        opt = self._opt
+        D = self._D
+        z0 = u0 / D
+        self._cache_z[:] = z0
+        np.multiply(self._cache_g, D, out=self._gz)
+        try:
+            opt.optimize(z0)
+            code = opt.last_optimize_result()
+            if code in _BUDGET_CODES:
+                self.counters.budget_hits += 1
+        except nlopt.RoundoffLimited:
+            code = nlopt.ROUNDOFF_LIMITED  # the best evaluated point is still good
+        except nlopt.runtime_error:
+            # SLSQP's generic failure (e.g. an inconsistent linearised constraint set): the
+            # best point it evaluated is still a valid answer; counted apart.
+            code = nlopt.ROUNDOFF_LIMITED
+            self.counters.extra["slsqp_generic_failures"] = (
+                self.counters.extra.get("slsqp_generic_failures", 0) + 1)
+        except (RuntimeError, ValueError):
+            code = nlopt.FAILURE
+        return code, opt.get_numevals()
 
     def _skip_converged(self, u0: np.ndarray) -> bool:
         """True if u0 (just evaluated) already meets the stopping test: the decrease a
@@ -305,25 +336,42 @@ class OptimizingMapper(HandMapper):
         opt.set_lower_bounds(kin.u_lower_rad / D)
         opt.set_upper_bounds(kin.u_upper_rad / D)
         opt.set_xtol_abs(self._xtol_rad / D)
-        z0 = u0 / D
-        self._cache_z[:] = z0
-        np.multiply(self._cache_g, D, out=self._gz)
-        try:
-            opt.optimize(z0)
-            code = opt.last_optimize_result()
-            if code in _BUDGET_CODES:
-                self.counters.budget_hits += 1
-        except nlopt.RoundoffLimited:
-            code = nlopt.ROUNDOFF_LIMITED  # the best evaluated point is still good
-        except (RuntimeError, ValueError):
-            code = nlopt.FAILURE
-        n_evals = self._opt.get_numevals()
+        code, n_evals = self._run_slsqp(u0)
+        feasible = True
+        if self.collision is not None and code != nlopt.FAILURE and np.isfinite(self._best_cost):
+            # Pairs the selection left out but the solution runs into: constrain them too and
+            # continue from there (rare: the selection keeps pairs within broad_phase_m).
+            for attempt in range(self._max_resolves + 1):
+                u1 = self._best_u.copy()
+                added = self.collision.extend(kin.update(u1, with_jacobian=False))
+                if not added:
+                    break
+                if attempt == self._max_resolves:
+                    feasible = False
+                    break
+                self.counters.extra["collision_resolves"] = (
+                    self.counters.extra.get("collision_resolves", 0) + 1)
+                self._install_constraints(self.collision.n_active)
+                self._best_cost, self._best_viol = np.inf, np.inf
+                self._evaluate(u1)
+                code, more = self._run_slsqp(u1)
+                n_evals += more + 1
         u = self._best_u
         if code == nlopt.FAILURE or not np.isfinite(self._best_cost) or not np.all(
             np.isfinite(u)
         ):
             self.counters.solver_failures += 1
             return MapResult(self._q_last.copy(), False, time.perf_counter() - t0, n_evals)
+        feasible = feasible and self._best_viol <= self._hold_viol_m
+        if not feasible and self._last_feasible:
+            # Stopped (budget) before any point kept the links apart (a violation within half
+            # the margin still leaves them that far from touching): the clearances depend on
+            # q alone, so the last answer, which met them, still does; hold it.
+            self.counters.extra["infeasible_holds"] = (
+                self.counters.extra.get("infeasible_holds", 0) + 1)
+            self._last_feasible = False  # next frame: take the best point rather than stall
+            return MapResult(self._q_last.copy(), True, time.perf_counter() - t0, n_evals)
+        self._last_feasible = feasible
         self.last_cost = self._best_cost
         self._u_prev = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
         q = self.kin.expand(self._u_prev).copy()
