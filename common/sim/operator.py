@@ -206,6 +206,13 @@ class SimOperator:
         """Queue a control action for the capture service to perform."""
         self.events.append(Event(action, args))
 
+    def sample(self, t_s: float) -> OperatorOutput:
+        """The devices read again with the posture unchanged (fresh noise and drift): what a
+        capture running faster than the operator's motion updates publishes in between."""
+        return OperatorOutput(self.q7.copy(), self.q20.copy(),
+                              self.wearables.imu_quats(self.q7, t_s),
+                              self.wearables.glove_fibres(self.q20), self.phase, [])
+
     def tick(self, obs: Observation) -> OperatorOutput:
         """Advance by one control period: perceive, decide, move; returns the readings."""
         dt = 0.0 if self._last_t_s is None else max(0.0, obs.t_s - self._last_t_s)

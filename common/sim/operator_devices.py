@@ -15,12 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from common.human.arm import HumanArm
 from common.human.glove import GloveSimulator
-from common.rotations import (
-    QUAT_IDENTITY,
-    quat_from_axis_angle,
-    quat_multiply,
-    quat_normalize,
-)
+from common.rotations import quat_from_axis_angle, quat_multiply
 
 __all__ = ["SimWearables", "WearableParams"]
 
@@ -64,22 +59,31 @@ class SimWearables:
             seed=int(rng.integers(2**31)), gain_spread=p.glove_gain_spread,
             nonlinearity_per_rad=p.glove_nonlinearity_per_rad, noise_units=p.glove_noise_units)
         self._z = np.array([[0.0, 0.0, 1.0]] * 3)
+        self._cached_q7: np.ndarray | None = None
+        self._cached_ws = np.zeros((3, 4))
+        self._rv = np.zeros((6, 3))
 
     def imu_quats(self, q7_rad: np.ndarray, t_s: float) -> np.ndarray:
         """``(3, 4)`` IMU readings (upper arm, forearm, hand) at session time ``t_s`` [s]."""
-        q_bl = self.arm.link_quats(q7_rad)
-        q_ws = HumanArm.imu_readings(q_bl, self.mount_quats, self.q_world_from_body)
-        drift = quat_from_axis_angle(self._z, self.drift_rate_rad_s * t_s)
-        q = quat_multiply(drift, q_ws)
-        if self._noise_rad > 0.0:
-            rv = self._rng.normal(0.0, self._noise_rad, (3, 3))
-            angle = np.linalg.norm(rv, axis=1)
-            noise = np.tile(QUAT_IDENTITY, (3, 1))
-            moved = angle > 1e-12
-            if moved.any():
-                noise[moved] = quat_from_axis_angle(rv[moved], angle[moved])
-            q = quat_multiply(q, noise)
-        q = quat_normalize(q)
+        q7 = np.asarray(q7_rad, float)
+        if self._cached_q7 is None or not np.array_equal(q7, self._cached_q7):
+            q_bl = self.arm.link_quats(q7)  # the posture changed: forward kinematics again
+            self._cached_ws = HumanArm.imu_readings(q_bl, self.mount_quats,
+                                                    self.q_world_from_body)
+            self._cached_q7 = q7.copy()
+        q_ws = self._cached_ws
+        # Heading drift (about the world vertical) and white noise, as rotation vectors,
+        # turned into quaternions in one vectorised step: this runs at the capture rate.
+        rv = self._rv
+        rv[:3] = self._z * (self.drift_rate_rad_s * t_s)[:, None]
+        rv[3:] = self._rng.normal(0.0, self._noise_rad, (3, 3)) if self._noise_rad else 0.0
+        angle = np.sqrt(np.einsum("ij,ij->i", rv, rv))
+        half = 0.5 * angle
+        dq = np.empty((6, 4))
+        dq[:, 0] = np.cos(half)
+        dq[:, 1:] = rv * (np.sin(half) / np.maximum(angle, 1e-12))[:, None]
+        q = quat_multiply(quat_multiply(dq[:3], q_ws), dq[3:])
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
         return q * np.where(q[:, :1] < 0.0, -1.0, 1.0)  # w ≥ 0: one sign on the wire
 
     def glove_fibres(self, q20_rad: np.ndarray) -> np.ndarray:

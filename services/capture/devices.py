@@ -26,7 +26,7 @@ from collections.abc import Callable
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from common.config import ConfigError, validate
 from common.human.hand import default_hand
@@ -127,6 +127,9 @@ class SimOperatorConfig(DeviceConfig):
     task: str = "grasp_bottle"
     lift_m: float = 0.12
     hold_s: float = 7.0
+    motion_rate_hz: float = Field(100.0, gt=0.0, le=1000.0)
+    """How often the operator decides and moves (perception, IK) [Hz]; a faster capture
+    rate re-reads the devices (new noise) on the posture in between."""
     operator: OperatorParams = OperatorParams()
 
 
@@ -145,6 +148,7 @@ class SimOperatorDevice(Device):
                            hold_s=config.hold_s)
         self.operator = SimOperator(steps, config.operator, hand=hand)
         self._t0_s: float | None = None
+        self._next_motion_s = 0.0
         self._obs = Observation(t_s=0.0)
         self._view = None
 
@@ -173,6 +177,12 @@ class SimOperatorDevice(Device):
     def read(self, now_s: float) -> Reading:
         if self._t0_s is None:
             self._t0_s = now_s
-        self._obs.t_s = now_s - self._t0_s
-        out = self.operator.tick(self._obs)
+        t_s = now_s - self._t0_s
+        if t_s + 1e-4 < self._next_motion_s:
+            out = self.operator.sample(t_s)
+        else:
+            self._next_motion_s = max(self._next_motion_s + 1.0 / self.config.motion_rate_hz,
+                                      t_s)
+            self._obs.t_s = t_s
+            out = self.operator.tick(self._obs)
         return Reading(out.glove_fibres, out.imu_quats, out.events, out.phase)
