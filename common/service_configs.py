@@ -158,3 +158,9 @@ class RobotDriverConfig(ServiceConfig):
             raise ValueError(f"estop_timeout_s ({self.estop_timeout_s}) must be longer than "
                              f"hold_timeout_s ({self.hold_timeout_s})")
         return self
+
+
+@register("cli")
+class ToolConfig(ServiceConfig):
+    """The ``teleop`` tools (status, echo, control): shared fields only, e.g. the zenoh
+    endpoints and TLS identity to join a deployed fabric (``teleop status --config …``)."""

@@ -41,9 +41,19 @@ def _bench(argv: Sequence[str]) -> int:
 
 
 def _tool_session(args: argparse.Namespace):
-    from common.config import ZenohConfig
+    """A session for a tool: from ``--config`` (the ``[cli]`` section + shared settings, e.g.
+    a deployment's TLS identity) when given, else from the flags (default: the local mesh)."""
+    from common.config import ZenohConfig, load_config
     from common.transport import open_session
 
+    if args.config:
+        overrides = list(args.set)
+        if args.connect:
+            overrides.append("zenoh.connect=[" + ", ".join(f'"{c}"' for c in args.connect) + "]")
+        cfg = load_config("cli", args.config, overrides).zenoh
+        if args.rig_from_config:
+            args.rig = load_config("cli", args.config, overrides).rig
+        return open_session(cfg, None)
     cfg = ZenohConfig(mode=args.mode, connect=args.connect or [], listen=[],
                       local_base_port=args.base_port)
     return open_session(cfg, None)
@@ -51,13 +61,56 @@ def _tool_session(args: argparse.Namespace):
 
 def _tool_parser(prog: str, description: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description=description)
-    p.add_argument("--rig", default="sim", help="rig name (default sim)")
+    p.add_argument("--rig", default=None, help="rig name (default sim, or the config's)")
+    p.add_argument("--config", "-c", help="TOML config ([cli] section + shared zenoh/TLS)")
+    p.add_argument("--set", "-s", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a config field (with --config)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint (default: the local mesh of `teleop up`)")
     p.add_argument("--mode", default="peer", choices=("peer", "client"))
     p.add_argument("--base-port", type=int, default=7450,
                    help="first port of the local mesh of `teleop up` (default 7450)")
     return p
+
+
+def _parse_tool_args(p: argparse.ArgumentParser, argv: Sequence[str]) -> argparse.Namespace:
+    args = p.parse_args(argv)
+    args.rig_from_config = args.rig is None and bool(args.config)
+    if args.rig is None:
+        args.rig = "sim"
+    return args
+
+
+def _control(argv: Sequence[str]) -> int:
+    from common.config import parse_literal
+    from common.transport import call_control_all
+
+    p = _tool_parser("teleop control", "call a control action (arm, hold, estop, reset, "
+                     "clutch, calibrate, scene_reset, …) and print every reply")
+    p.add_argument("action", help="the action: control/<action>")
+    p.add_argument("args", nargs="*", metavar="KEY=VALUE", help="request arguments")
+    p.add_argument("--timeout-s", type=float, default=2.0)
+    args = _parse_tool_args(p, argv)
+    request_args = {}
+    for item in args.args:
+        if "=" not in item:
+            p.error(f"argument {item!r}: expected KEY=VALUE")
+        key, value = item.split("=", 1)
+        request_args[key] = parse_literal(value)
+    session = _tool_session(args)
+    try:
+        time.sleep(0.3)  # let the session find its peers before asking
+        replies = call_control_all(session, args.rig, args.action, request_args, args.timeout_s)
+    finally:
+        session.close()
+    if not replies:
+        print(f"teleop control: nobody serves control/{args.action} on rig {args.rig!r}",
+              file=sys.stderr)
+        return 1
+    for key, reply in replies:
+        print(json.dumps({"from": key, "ok": reply.ok, "message": reply.message,
+                          "mode": reply.mode}))
+    return 0 if all(r.ok for _, r in replies) else 1
 
 
 def _status(argv: Sequence[str]) -> int:
@@ -68,7 +121,7 @@ def _status(argv: Sequence[str]) -> int:
     p.add_argument("--watch", action="store_true", help="refresh every second until Ctrl-C")
     p.add_argument("--listen-s", type=float, default=1.2,
                    help="how long to listen for metrics [s]")
-    args = p.parse_args(argv)
+    args = _parse_tool_args(p, argv)
     session = _tool_session(args)
     try:
         while True:
@@ -116,7 +169,7 @@ def _echo(argv: Sequence[str]) -> int:
     p.add_argument("key_expr", help="relative to teleop/<rig>/, e.g. robot/state or operator/**")
     p.add_argument("--count", "-n", type=int, default=0, help="stop after N messages")
     p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds")
-    args = p.parse_args(argv)
+    args = _parse_tool_args(p, argv)
     prefix = f"teleop/{args.rig}/"
     session = _tool_session(args)
     seen = [0]
@@ -160,6 +213,7 @@ commands:
   bench <name> …      a benchmark (transport, hand, arm, force, pipeline, experiments)
   status              live services and their counters
   echo <key-expr>     decode and print messages
+  control <action>    call control/<action> (arm, hold, estop, reset, clutch, calibrate, …)
   record …            record a session to a file (for the replay backend)
   models check|render robot model report and pictures
 """
@@ -179,6 +233,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _status(rest)
     if command == "echo":
         return _echo(rest)
+    if command == "control":
+        return _control(rest)
     if command == "up":
         return _delegate("services.up", rest)
     if command == "record":

@@ -53,7 +53,9 @@ def zenoh_config_dict(cfg: ZenohConfig, service: str | None) -> dict[str, Any]:
             if not Path(value).is_file():
                 raise ConfigError(f"field 'zenoh.tls.{name}': file {value!r} does not exist")
             out[f"transport/link/tls/{name}"] = value
-    if tls.enable_mtls:
+    # Zenoh 1.10 presents a client certificate only with mTLS on: a certificate given for
+    # connecting implies it, or it would be silently left out.
+    if tls.enable_mtls or tls.connect_certificate:
         out["transport/link/tls/enable_mtls"] = True
     if any(getattr(tls, n) for n in tls_fields):
         out["transport/link/tls/verify_name_on_connect"] = tls.verify_name_on_connect
