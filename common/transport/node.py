@@ -49,10 +49,15 @@ class Node:
         return pub
 
     def subscriber(self, relative_key: str, msg_type: type[M],
-                   handler: Callable[[M], None] | None = None) -> Subscriber[M]:
-        """A validating subscriber; ``handler(msg)`` runs under :attr:`lock` for valid samples."""
+                   handler: Callable[[M], None] | None = None,
+                   conflate: bool = False) -> Subscriber[M]:
+        """A validating subscriber; ``handler(msg)`` runs under :attr:`lock` for valid samples.
+
+        ``conflate=True``: the handler sees only the newest sample (for slow handlers such as
+        solvers; see :class:`~common.transport.pubsub.Subscriber`).
+        """
         sub = Subscriber(self.session, self.key(relative_key), msg_type, handler, self.metrics,
-                         relative_key, self.lock)
+                         relative_key, self.lock, conflate)
         self._declared.append(sub)
         return sub
 

@@ -66,11 +66,16 @@ class Subscriber(Generic[M]):
     of a node runs under it, so service state needs no further locking. A handler may
     publish; it must not call ``session.get``, declare or close (that can deadlock Zenoh).
     ``latest`` and ``latest_rx_s`` (monotonic) always hold the newest valid message.
+
+    With ``conflate=True`` the handler runs on a worker thread of its own and only ever sees
+    the newest sample: when it is slower than the input rate (a solver under load), samples
+    that arrived meanwhile are skipped (counted as ``<name>.conflated``) instead of queueing
+    up inside Zenoh, so the output never lags behind the operator by a growing backlog.
     """
 
     def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
                  handler: Callable[[M], None] | None, metrics: MetricsRegistry,
-                 name: str, lock: threading.RLock | None) -> None:
+                 name: str, lock: threading.RLock | None, conflate: bool = False) -> None:
         self.key = key
         self.msg_type = msg_type
         self.latest: M | None = None
@@ -80,6 +85,14 @@ class Subscriber(Generic[M]):
         self._name = name
         self._lock = lock
         self._logged: set[str] = set()
+        self._pending: tuple[M, float] | None = None
+        self._wake = threading.Condition()
+        self._closed = False
+        self._worker: threading.Thread | None = None
+        if conflate and handler is not None:
+            self._worker = threading.Thread(target=self._work, name=f"conflate:{key}",
+                                            daemon=True)
+            self._worker.start()
         self._sub = session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -98,11 +111,33 @@ class Subscriber(Generic[M]):
         metrics.inc(f"{self._name}.received")
         if msg.src_t_ns:
             metrics.observe_ms(f"{self._name}.age", (time.time_ns() - msg.src_t_ns) * 1e-6)
+        if self._worker is not None:
+            with self._wake:
+                if self._pending is not None:
+                    metrics.inc(f"{self._name}.conflated")
+                self._pending = (msg, now_s)
+                self._wake.notify()
+            return
         if self._lock is None:
             self._deliver(msg, now_s)
         else:
             with self._lock:
                 self._deliver(msg, now_s)
+
+    def _work(self) -> None:
+        while True:
+            with self._wake:
+                while self._pending is None and not self._closed:
+                    self._wake.wait()
+                if self._closed:
+                    return
+                msg, now_s = self._pending
+                self._pending = None
+            if self._lock is None:
+                self._deliver(msg, now_s)
+            else:
+                with self._lock:
+                    self._deliver(msg, now_s)
 
     def _deliver(self, msg: M, now_s: float) -> None:
         self.latest = msg
@@ -119,3 +154,9 @@ class Subscriber(Generic[M]):
             self._sub.undeclare()
         except Exception:
             log.debug("subscriber undeclare raised", exc_info=True)
+        if self._worker is not None:
+            with self._wake:
+                self._closed = True
+                self._wake.notify()
+            if self._worker is not threading.current_thread():
+                self._worker.join(timeout=1.0)

@@ -41,7 +41,8 @@ class ArmMapperService(Service):
         self._robot_t_s = -np.inf
         self._warned: set[str] = set()
         self.pub = self.node.publisher("robot/arm/target", ArmTarget)
-        self.node.subscriber("operator/imu", ImuSample, self._on_imu)
+        # conflate: an IK solve slower than the IMU rate takes the newest sample, not a backlog
+        self.node.subscriber("operator/imu", ImuSample, self._on_imu, conflate=True)
         self.node.subscriber("robot/state", RobotState, self._on_state)
         self.node.control("calibrate", self._ctl_calibrate)
         self.node.control("clutch", self._ctl_clutch)

@@ -59,10 +59,12 @@ class HandMapperService(Service):
         self._target = HandTarget(mode=cfg.mode)
         self._warned: set[str] = set()
         self.pub = self.node.publisher("robot/hand/target", HandTarget)
+        # conflate: a solve slower than the glove rate maps the newest sample, never a backlog
         if cfg.input == "glove":
-            self.node.subscriber("operator/glove", GloveSample, self._on_glove)
+            self.node.subscriber("operator/glove", GloveSample, self._on_glove, conflate=True)
         else:
-            self.node.subscriber("operator/hand_keypoints", HandKeypoints, self._on_keypoints)
+            self.node.subscriber("operator/hand_keypoints", HandKeypoints, self._on_keypoints,
+                                 conflate=True)
         self.node.control("calibrate", self._ctl_calibrate)
 
     # ------------------------------------------------------------------ inputs
