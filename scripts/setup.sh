@@ -21,6 +21,11 @@ need=()
 for pkg in libosmesa6 libegl1 libgl1 iproute2 debootstrap openssl; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
+# the deployment tests drive Docker Compose: Debian's docker-compose if no v2 plugin is there
+if command -v docker >/dev/null && ! docker compose version >/dev/null 2>&1 \
+    && ! command -v docker-compose >/dev/null; then
+  need+=(docker-compose)
+fi
 if ((${#need[@]})); then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "setup: installing system packages: ${need[*]}"
