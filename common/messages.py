@@ -182,7 +182,9 @@ def _codecs_of(cls: type) -> tuple[Codec, ...]:
 
 def _encode_vec(value: Any) -> list[float]:
     if type(value) is np.ndarray:
-        return value.astype(np.float64, copy=False).ravel().tolist()
+        if value.dtype.kind != "f":  # ints or bools: the wire carries floats
+            value = value.astype(np.float64)
+        return (value if value.ndim == 1 else value.ravel()).tolist()
     return [float(v) for v in value]
 
 
@@ -265,8 +267,22 @@ def _checker(mtype: str, fname: str, spec: Spec) -> Callable[[Any], Any]:
 def _vec_checker(spec: Spec, fail: Callable[[str], MessageError]) -> Callable[[Any], np.ndarray]:
     length, stride, lo, hi, quat = spec.length, spec.stride, spec.lo, spec.hi, spec.quat
     isfinite = math.isfinite
+    numbers = _NUMBER_TYPES
 
     def check_vec(value: Any) -> np.ndarray:
+        # Fast path for the commonest field, one quaternion: four numbers of unit norm. A NaN
+        # or Inf fails the norm test (comparisons with NaN are false), so it falls through to
+        # the full check below, which names the precise reason.
+        if quat and length == 4 and type(value) is list and len(value) == 4:
+            w, x, y, z = value
+            if (type(w) in numbers and type(x) in numbers and type(y) in numbers
+                    and type(z) in numbers
+                    and abs(math.sqrt(w * w + x * x + y * y + z * z) - 1.0)
+                    <= QUAT_NORM_TOLERANCE):
+                return np.array(value, dtype=np.float64)
+        return check_vec_full(value)
+
+    def check_vec_full(value: Any) -> np.ndarray:
         if type(value) is not list:
             raise fail(f"expected an array, got {type(value).__name__}")
         n = len(value)
