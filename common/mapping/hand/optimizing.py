@@ -242,8 +242,8 @@ class OptimizingMapper(HandMapper):
             # distance (not in the hysteresis band above it): that contact is the pinch.
             t = self.targets
             n = self.collision.begin_frame(P0, (t.human_dist_m < t.enter_m)[self._s1_mask])
-        if n == self._n_con and n == 0:
-            return
+        if n == self._n_con:
+            return  # same count: the installed constraint reads the new pairs' values
         self._install_constraints(n)
 
     def _install_constraints(self, n: int) -> None:
