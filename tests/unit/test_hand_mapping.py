@@ -286,7 +286,7 @@ def test_collision_constraint_gradient_matches_finite_differences(casia):
     def values(uu):
         v, jq = np.zeros(n), np.zeros((n, kin.model.nv))
         P = kin.update(uu)
-        col.constraints(P, kin.point_jacobians(), v, jq)
+        col.constraints(P, kin.data.J, v, jq)
         return v, jq @ kin.B
 
     v0, J = values(u)

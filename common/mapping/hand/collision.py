@@ -24,6 +24,7 @@ from common.mapping.hand.kinematics import PointSpec
 # Rows of M = L @ [p1, q1, p2, q2]: d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2.
 _L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.0]])
 _TINY = 1e-12
+_YZX, _ZXY = np.array([1, 2, 0]), np.array([2, 0, 1])  # (p x f) = p_yzx f_zxy - p_zxy f_yzx
 
 
 def _clip01(x: np.ndarray) -> np.ndarray:
@@ -69,13 +70,14 @@ def segment_distances(P: np.ndarray) -> tuple[np.ndarray, ...]:
 class CapsuleCollision:
     """The collision term over a hand's capsules; points indexed into the mapper's point list."""
 
-    def __init__(self, cfg: CollisionConfig, point_index: Sequence[int], n_points: int,
-                 pinch_fingers: Sequence[str]) -> None:
+    def __init__(self, cfg: CollisionConfig, point_index: Sequence[int],
+                 support_mask: np.ndarray, pinch_fingers: Sequence[str]) -> None:
         """Args:
             cfg: the mapping file's [collision] section.
             point_index: for each point of ``capsule_points(cfg)``, its row in the mapper's
                 point positions.
-            n_points: rows of the mapper's point positions (K).
+            support_mask: (K, nv), 1 where velocity column j moves point k
+                (``HandKinematics.support_mask``).
             pinch_fingers: the finger of each S1 vector, in S1 order (for the pinch mask).
 
         Raises:
@@ -122,7 +124,8 @@ class CapsuleCollision:
             for p in range(self.n_pairs):
                 if {pa[p], pb[p]} == pair:
                     self._pinch_pair[k] = p
-        self._K = n_points
+        self._support = np.asarray(support_mask, dtype=float)
+        self._K = self._support.shape[0]
         self._allowed = np.ones(self.n_pairs, dtype=bool)
         self._active_mask = np.zeros(self.n_pairs, dtype=bool)
         # Active set of the current frame (set by ``begin_frame``).
@@ -167,14 +170,17 @@ class CapsuleCollision:
         self._ends = self._ends_all[:, act].ravel()
         self._safe = self._safe_m[act]
         self._w4 = np.zeros((4, self.n_active))
+        self._mask_ends = self._support[self._ends]
         return self.n_active
 
-    def constraints(self, P: np.ndarray, point_jac: np.ndarray, value: np.ndarray,
+    def constraints(self, P: np.ndarray, J_world: np.ndarray, value: np.ndarray,
                     jac_q: np.ndarray) -> float:
         """SLSQP inequality constraints ``r_a + r_b + margin - dist <= 0`` of the active pairs.
 
         Args:
-            P: point positions (K, 3) [m]; point_jac: their Jacobians (K, 3, nv).
+            P: point positions (K, 3) [m].
+            J_world: the world-frame joint Jacobian of that FK (6, nv): rows 0-2 linear,
+                3-5 angular (Pinocchio's ``data.J``).
             value: out, (n_active,) [m]; jac_q: out, (n_active, nv), d value / d q.
 
         Returns:
@@ -189,13 +195,18 @@ class CapsuleCollision:
         w4[1] = s
         np.subtract(t, 1.0, out=w4[2])
         np.negative(t, out=w4[3])
-        # d dist / dq = unit . d(c1 - c2)/dq with s, t held (envelope theorem); c1 - c2 is
-        # sum_k w4_k X_k, so each end point k carries w4_k * unit.
+        # d dist / dq with s, t held (envelope theorem): c1 - c2 = sum_k w4_k X_k, so end
+        # point k carries the "force" f_k = w4_k * unit, and (virtual work, as for the vector
+        # terms) dist_q_j = sum_k M_kj (f_k . v_j + (p_k x f_k) . w_j).
         w4 /= np.maximum(dist, _TINY)
-        U = w4[:, :, None] * diff[None]  # (4, n, 3)
-        Jends = point_jac[self._ends].reshape(4 * n, -1, point_jac.shape[2])
-        np.negative(np.einsum("mi,mij->mj", U.reshape(4 * n, 3), Jends).reshape(4, n, -1)
-                    .sum(axis=0), out=jac_q)
+        f = (w4[:, :, None] * diff[None]).reshape(4 * n, 3)
+        p = X.reshape(4 * n, 3)
+        pf = p[:, _YZX] * f[:, _ZXY]
+        pf -= p[:, _ZXY] * f[:, _YZX]
+        A = f @ J_world[:3]
+        A += pf @ J_world[3:]
+        A *= self._mask_ends
+        np.negative(A.reshape(4, n, -1).sum(axis=0), out=jac_q)
         return float(value.max())
 
     def min_clearance_m(self, P: np.ndarray) -> np.ndarray:

@@ -67,7 +67,8 @@ class OptimizingMapper(HandMapper):
         self._incidence[:, :group.incidence.shape[1]] = group.incidence
         s1_fingers_all = [f for f, k in zip(group.finger, group.kind, strict=True) if k == S1]
         self.collision = (
-            CapsuleCollision(cfg.collision, capsule_point_index, K, s1_fingers_all)
+            CapsuleCollision(cfg.collision, capsule_point_index, kin.support_mask,
+                             s1_fingers_all)
             if capsule_point_index else None)
         self._s1_mask = group.kind == S1
         self._Q = np.zeros((K, K))
@@ -194,8 +195,7 @@ class OptimizingMapper(HandMapper):
         g += (2.0 * self._w3) * BtB_du
         viol = 0.0
         if self._n_con:
-            viol = self.collision.constraints(P, kin.point_jacobians(), self._con_val,
-                                              self._con_jac_q)
+            viol = self.collision.constraints(P, kin.data.J, self._con_val, self._con_jac_q)
             np.dot(self._con_jac_q, kin.B, out=self._con_jac_u)
         # The best point: feasible (within the constraint tolerance) first, then cheapest.
         if viol <= self._con_tol:
