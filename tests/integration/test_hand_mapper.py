@@ -140,8 +140,11 @@ def test_keypoint_input_needs_no_calibration(processes, rig):
                        "--set", 'mode="direct_cartesian"')
     try:
         kp = HAND.keypoints_m(HAND.pose("fist"))
-        m.kp_pub.put(HandKeypoints(keypoints_m=kp.reshape(-1)), 77)
-        t = m.wait_target(77)
+        # From the open hand to a fist in one step: the eq 1 smoothness term (w3) lets the
+        # mapper cover it over a few frames, as a glove streaming at its rate would give.
+        for src in range(70, 78):
+            m.kp_pub.put(HandKeypoints(keypoints_m=kp.reshape(-1)), src)
+            t = m.wait_target(src)
         assert t.mode == "direct_cartesian"
         names = list(HAND_MAPPER_JOINT_NAMES)
         assert t.q_rad[names.index("index_pip")] > 0.5  # the fist is followed
