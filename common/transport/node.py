@@ -73,6 +73,9 @@ class Node:
                 else:
                     request = ControlRequest.decode(payload.to_bytes())
                 with self.lock:
+                    for item in self._declared:  # samples that came first are handled first
+                        if isinstance(item, Subscriber):
+                            item.flush()
                     reply = handler(request)
                 self.metrics.inc(f"control.{action}")
             except MessageError as exc:

@@ -131,13 +131,22 @@ class Subscriber(Generic[M]):
                     self._wake.wait()
                 if self._closed:
                     return
-                msg, now_s = self._pending
-                self._pending = None
             if self._lock is None:
-                self._deliver(msg, now_s)
+                self.flush()
             else:
-                with self._lock:
-                    self._deliver(msg, now_s)
+                with self._lock:  # take the sample only once we hold the node's lock: see flush
+                    self.flush()
+
+    def flush(self) -> None:
+        """Handle the pending sample now, in this thread (conflating subscribers only).
+
+        The node calls it, under its lock, before a control handler runs: a control action
+        (calibrate) then sees every sample that arrived before it, as without conflation.
+        """
+        with self._wake:
+            pending, self._pending = self._pending, None
+        if pending is not None:
+            self._deliver(*pending)
 
     def _deliver(self, msg: M, now_s: float) -> None:
         self.latest = msg
