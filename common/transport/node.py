@@ -50,14 +50,16 @@ class Node:
 
     def subscriber(self, relative_key: str, msg_type: type[M],
                    handler: Callable[[M], None] | None = None,
-                   conflate: bool = False) -> Subscriber[M]:
+                   conflate: bool = False,
+                   every: Callable[[M], None] | None = None) -> Subscriber[M]:
         """A validating subscriber; ``handler(msg)`` runs under :attr:`lock` for valid samples.
 
         ``conflate=True``: the handler sees only the newest sample (for slow handlers such as
-        solvers; see :class:`~common.transport.pubsub.Subscriber`).
+        solvers), ``every(msg)`` for per-sample bookkeeping even then (see
+        :class:`~common.transport.pubsub.Subscriber`).
         """
         sub = Subscriber(self.session, self.key(relative_key), msg_type, handler, self.metrics,
-                         relative_key, self.lock, conflate)
+                         relative_key, self.lock, conflate, every)
         self._declared.append(sub)
         return sub
 

@@ -52,6 +52,17 @@ class Publisher(Generic[M]):
         self._pub.put(payload)
         self._metrics.inc(self._counter)
 
+    def has_subscribers(self) -> bool:
+        """True once some subscriber on the fabric matches this key (Zenoh matching status).
+
+        Samples put before then are not delivered to anybody: a source that must not lose its
+        first samples (a calibration pose, a test) waits for this.
+        """
+        try:
+            return bool(self._pub.matching_status.matching)
+        except Exception:  # a zenoh without matching status: cannot tell, do not wait
+            return True
+
     def undeclare(self) -> None:
         try:
             self._pub.undeclare()
@@ -71,16 +82,20 @@ class Subscriber(Generic[M]):
     the newest sample: when it is slower than the input rate (a solver under load), samples
     that arrived meanwhile are skipped (counted as ``<name>.conflated``) instead of queueing
     up inside Zenoh, so the output never lags behind the operator by a growing backlog.
+    ``every(msg)``, if given, still sees every valid sample, on the receive thread without the
+    lock: for cheap, thread-safe bookkeeping such as collecting calibration readings.
     """
 
     def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
                  handler: Callable[[M], None] | None, metrics: MetricsRegistry,
-                 name: str, lock: threading.RLock | None, conflate: bool = False) -> None:
+                 name: str, lock: threading.RLock | None, conflate: bool = False,
+                 every: Callable[[M], None] | None = None) -> None:
         self.key = key
         self.msg_type = msg_type
         self.latest: M | None = None
         self.latest_rx_s: float = 0.0
         self._handler = handler
+        self._every = every
         self._metrics = metrics
         self._name = name
         self._lock = lock
@@ -111,6 +126,12 @@ class Subscriber(Generic[M]):
         metrics.inc(f"{self._name}.received")
         if msg.src_t_ns:
             metrics.observe_ms(f"{self._name}.age", (time.time_ns() - msg.src_t_ns) * 1e-6)
+        if self._every is not None:
+            try:
+                self._every(msg)
+            except Exception:
+                self._metrics.inc(f"{self._name}.handler_errors")
+                log.exception("per-sample hook for %s failed", self.key)
         if self._worker is not None:
             with self._wake:
                 if self._pending is not None:

@@ -201,11 +201,7 @@ def _done(replies: list[ControlReply]) -> bool:
 
 def _has_subscriber(pub) -> bool:
     """True if a subscriber matches the publisher's key (zenoh matching status)."""
-    raw = getattr(pub, "_pub", None)  # the zenoh publisher inside common.transport's wrapper
-    try:
-        return bool(raw.matching_status.matching)
-    except Exception:  # an older zenoh without matching status: do not wait
-        return True
+    return pub.has_subscribers()
 
 
 def _next_due(prev_due_s: float, now_s: float, rate_hz: float) -> float:

@@ -61,7 +61,9 @@ class HandMapperService(Service):
         self.pub = self.node.publisher("robot/hand/target", HandTarget)
         # conflate: a solve slower than the glove rate maps the newest sample, never a backlog
         if cfg.input == "glove":
-            self.node.subscriber("operator/glove", GloveSample, self._on_glove, conflate=True)
+            # every sample still feeds the calibration buffer, conflated or not
+            self.node.subscriber("operator/glove", GloveSample, self._on_glove, conflate=True,
+                                 every=lambda m: self._recent.append(m.fibres.copy()))
         else:
             self.node.subscriber("operator/hand_keypoints", HandKeypoints, self._on_keypoints,
                                  conflate=True)
@@ -69,7 +71,6 @@ class HandMapperService(Service):
 
     # ------------------------------------------------------------------ inputs
     def _on_glove(self, msg: GloveSample) -> None:
-        self._recent.append(msg.fibres.copy())
         if self.calibration is None:
             self.node.metrics.inc("operator/glove.uncalibrated")
             if "uncalibrated" not in self._warned:

@@ -4,20 +4,17 @@ without a jump, invalid IMU samples never answered with a target, solve times in
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
 import pytest
 
-from common.config import ZenohConfig
 from common.human.arm import ArmShape, HumanArm
-from common.messages import ArmTarget, ImuSample, Metrics, RobotState
+from common.messages import ArmTarget, ImuSample, RobotState
 from common.models.robot import ROBOT_JOINT_NAMES, SLAVE_ARM_JOINT_NAMES
 from common.rotations import quat_normalize
-from common.transport import MetricsRegistry, Publisher, call_control, full_key, open_session
-from common.transport.session import close_session
-from tests.conftest import free_port, wait_for
+from tests.conftest import wait_for
+from tests.service_process import ServiceProcess
 
 pytestmark = pytest.mark.integration
 
@@ -32,61 +29,23 @@ def imu_sample(q7: np.ndarray) -> ImuSample:
     return ImuSample(upper_arm_quat=q[0], forearm_quat=q[1], hand_quat=q[2])
 
 
-class ArmMapperProc:
+class ArmMapperProc(ServiceProcess):
     def __init__(self, processes, rig: str) -> None:
-        self.rig = rig
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        self.proc = processes.teleop("run", "arm_mapper", "--rig", rig, "--mode", "peer",
-                                     "--listen", endpoint, "--log-level", "warning")  # fmt: skip
-        self.session = open_session(ZenohConfig(mode="peer", connect=[endpoint]))
-        self.targets: list[ArmTarget] = []
-        self.metrics: list[Metrics] = []
-        self._lock = threading.Lock()
-        self._subs = [
-            self.session.declare_subscriber(full_key(rig, "robot/arm/target"), self._on_target),
-            self.session.declare_subscriber(full_key(rig, "metrics/arm_mapper"), self._on_metrics),
-        ]
-        reg = MetricsRegistry()
-        self.imu_pub = Publisher(self.session, full_key(rig, "operator/imu"), ImuSample, reg, "i")
-        self.state_pub = Publisher(self.session, full_key(rig, "robot/state"), RobotState, reg,
-                                   "s")  # fmt: skip
-        wait_for(lambda: self.metrics or self.proc.poll() is not None, 30.0,
-                 what="arm_mapper metrics")  # fmt: skip
-        assert self.proc.poll() is None, self.proc.stderr.read().decode()[-2000:]
+        super().__init__(processes, rig, "arm_mapper", "robot/arm/target", ArmTarget)
+        self.imu_pub = self.publisher("operator/imu", ImuSample)
+        self.state_pub = self.publisher("robot/state", RobotState)
+        self.wait_up(self.imu_pub, self.state_pub)
 
-    def _on_target(self, sample) -> None:
-        with self._lock:
-            self.targets.append(ArmTarget.decode(sample.payload.to_bytes()))
-
-    def _on_metrics(self, sample) -> None:
-        with self._lock:
-            self.metrics.append(Metrics.decode(sample.payload.to_bytes()))
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.targets)
-
-    def last(self) -> ArmTarget:
-        with self._lock:
-            return self.targets[-1]
+    @property
+    def targets(self) -> list[ArmTarget]:
+        return self.outputs
 
     def send(self, q7: np.ndarray, src_t_ns: int | None = None) -> None:
         self.imu_pub.put(imu_sample(q7), src_t_ns)
 
     def send_and_wait(self, q7: np.ndarray, src_t_ns: int) -> ArmTarget:
-        n = self.count()
         self.send(q7, src_t_ns)
-        wait_for(lambda: self.count() > n and self.last().src_t_ns == src_t_ns, 5.0,
-                 what="the target of the sample just sent")  # fmt: skip
-        return self.last()
-
-    def control(self, action: str, **args):
-        return call_control(self.session, self.rig, action, args, timeout_s=5.0)
-
-    def close(self) -> None:
-        for s in self._subs:
-            s.undeclare()
-        close_session(self.session)
+        return self.wait_output(src_t_ns, 5.0)
 
 
 @pytest.fixture

@@ -5,78 +5,35 @@ counters reach the metrics."""
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pytest
 
-from common.config import ZenohConfig
 from common.human.glove import GloveSimulator
 from common.human.hand import HandModel
-from common.messages import GloveSample, HandKeypoints, HandTarget, Metrics
+from common.messages import GloveSample, HandKeypoints, HandTarget
 from common.models import HAND_MAPPER_JOINT_NAMES, load_hand_pinocchio
-from common.transport import MetricsRegistry, Publisher, call_control, full_key, open_session
-from common.transport.session import close_session
-from tests.conftest import free_port, wait_for
+from tests.conftest import wait_for
+from tests.service_process import ServiceProcess
 
 pytestmark = pytest.mark.integration
 
 HAND = HandModel()
 
 
-class HandMapperProc:
+class HandMapperProc(ServiceProcess):
     def __init__(self, processes, rig: str, *extra: str) -> None:
-        self.rig = rig
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        self.proc = processes.teleop("run", "hand_mapper", "--rig", rig, "--mode", "peer",
-                                     "--listen", endpoint, "--log-level", "warning",
-                                     "--set", "metrics_period_s=0.2", *extra)
-        self.session = open_session(ZenohConfig(mode="peer", connect=[endpoint]))
-        self.targets: list[HandTarget] = []
-        self.metrics: list[Metrics] = []
-        self._lock = threading.Lock()
-        self._subs = [
-            self.session.declare_subscriber(full_key(rig, "robot/hand/target"), self._on_target),
-            self.session.declare_subscriber(full_key(rig, "metrics/hand_mapper"),
-                                            self._on_metrics),
-        ]
-        reg = MetricsRegistry()
-        self.glove_pub = Publisher(self.session, full_key(rig, "operator/glove"), GloveSample,
-                                   reg, "g")
-        self.kp_pub = Publisher(self.session, full_key(rig, "operator/hand_keypoints"),
-                                HandKeypoints, reg, "k")
-        wait_for(lambda: self.metrics or self.proc.poll() is not None, 30.0,
-                 what="hand_mapper metrics")
-        assert self.proc.poll() is None, self.proc.stderr.read().decode()[-2000:]
+        super().__init__(processes, rig, "hand_mapper", "robot/hand/target", HandTarget, *extra)
+        self.glove_pub = self.publisher("operator/glove", GloveSample)
+        self.kp_pub = self.publisher("operator/hand_keypoints", HandKeypoints)
+        keypoint_input = any("input=" in a and "keypoints" in a for a in extra)
+        self.wait_up(self.kp_pub if keypoint_input else self.glove_pub)
 
-    def _on_target(self, sample) -> None:
-        with self._lock:
-            self.targets.append(HandTarget.decode(sample.payload.to_bytes()))
-
-    def _on_metrics(self, sample) -> None:
-        with self._lock:
-            self.metrics.append(Metrics.decode(sample.payload.to_bytes()))
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.targets)
-
-    def last(self) -> HandTarget:
-        with self._lock:
-            return self.targets[-1]
+    @property
+    def targets(self) -> list[HandTarget]:
+        return self.outputs
 
     def wait_target(self, src_t_ns: int) -> HandTarget:
-        wait_for(lambda: self.count() and self.last().src_t_ns == src_t_ns, 10.0,
-                 what=f"the target of sample {src_t_ns}")
-        return self.last()
-
-    def control(self, action: str, **args):
-        return call_control(self.session, self.rig, action, args, timeout_s=5.0)
-
-    def close(self) -> None:
-        for s in self._subs:
-            s.undeclare()
-        close_session(self.session)
+        return self.wait_output(src_t_ns)
 
 
 @pytest.fixture
@@ -104,6 +61,9 @@ def test_glove_is_calibrated_then_mapped_with_src_t_ns(glove_mapper):
     glove = GloveSimulator(seed=3, noise_units=0.5)
     for k in range(5):  # uncalibrated: no target
         m.glove_pub.put(GloveSample(fibres=glove.read(HAND.pose("flat"))), 10 + k)
+    # the operator holds the pose until the mapper has it (a query may overtake samples)
+    wait_for(lambda: m.metrics and m.metrics[-1].counters.get("operator/glove.received", 0)
+             >= 5, 10.0, what="flat-hand samples received")
     reply = m.control("calibrate", what="glove", pose="flat")
     assert reply.ok and "fist" in reply.message, reply.message
     assert m.count() == 0
