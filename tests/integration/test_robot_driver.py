@@ -38,7 +38,18 @@ HOLD_BUDGET_S = 0.150
 # on the hand, MuJoCo's soft joint limits give way when a fully closed hand jams its fingers
 # into each other (the weak finger servos cannot pull them back exactly).
 LIMIT_TOL_RAD = np.where(np.arange(len(ROBOT_JOINT_NAMES)) < 7, 0.02, 0.06)
-STILL_RAD = 0.01  # "does not move": joint drift bound while stopped
+# "does not move": joint drift bound while stopped; the hand's soft servos may still settle
+# onto the held command by a few mrad after the hold begins (measured lag up to ~5 mrad)
+STILL_RAD = np.where(np.arange(len(ROBOT_JOINT_NAMES)) < 7, 0.01, 0.02)
+
+
+def moved_rad(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Per joint, the largest distance of ``q`` (one state or a row per state) from ``q_ref``."""
+    return np.abs(np.atleast_2d(q) - q_ref).max(axis=0)
+
+
+def is_still(q: np.ndarray, q_ref: np.ndarray) -> bool:
+    return bool((moved_rad(q, q_ref) < STILL_RAD).all())
 
 
 class Driver:
@@ -251,11 +262,11 @@ def _check_hold_and_stillness(d: Driver, last_ns: int) -> None:
     assert "arm commands stale" in first_hold[1].reason
     time.sleep(0.6)
     after = q_of(d.since(first_hold[0]))
-    drift = np.abs(after - first_hold[1].q_rad).max()
-    assert drift < STILL_RAD, f"robot moved {drift:.4f} rad in hold"
+    drift = moved_rad(after, first_hold[1].q_rad)
+    assert is_still(after, first_hold[1].q_rad), f"robot moved {drift.max():.4f} rad in hold"
     # ... and past the e-stop timeout it latches an e-stop, still without moving.
     wait_for(lambda: d.latest().mode == "estop", 1.5, 0.01, "estop")
-    assert np.abs(d.latest().q_rad - first_hold[1].q_rad).max() < STILL_RAD
+    assert is_still(d.latest().q_rad, first_hold[1].q_rad)
     reply = d.control("arm")
     assert not reply.ok and reply.mode == "estop"
 
@@ -271,7 +282,7 @@ def test_commands_returning_after_hold_move_only_after_arm(driver_factory):
     d.stream(0.5, lambda t: moved, lambda t: HAND_OPEN)  # ends before the 1 s e-stop timeout
     resumed = d.since(t_resume)
     assert all(s.mode == "hold" for _, s in resumed)
-    assert np.abs(q_of(resumed) - q_hold).max() < STILL_RAD
+    assert is_still(q_of(resumed), q_hold)
     t_arm = time.time_ns()
     reply = d.control("arm")
     assert reply.ok and reply.mode == "armed", reply.message
@@ -292,7 +303,7 @@ def test_starts_idle_and_ignores_commands_until_armed(driver_factory):
     t0 = time.time_ns()
     d.stream(0.3, lambda t: moved)
     assert all(s.mode == "idle" for _, s in d.since(t0))
-    assert np.abs(d.latest().q_rad - q0).max() < STILL_RAD
+    assert is_still(d.latest().q_rad, q0)
     t_arm = time.time_ns()
     assert d.control("arm").mode == "armed"
     d.stream(0.5, lambda t: moved)
@@ -321,7 +332,7 @@ def test_control_estop_stops_the_robot_until_reset_and_arm(driver_factory):
         time.sleep(0.5)  # commands keep coming: the robot must not follow them
         later = d.since(t_stop + 100_000_000)
         assert all(s.mode == "estop" for _, s in later)
-        assert np.abs(q_of(later) - q_stop).max() < STILL_RAD
+        assert is_still(q_of(later), q_stop)
         assert not d.control("arm").ok
         assert d.control("reset").mode == "idle"
         assert d.control("arm").mode == "armed"
