@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import threading
@@ -24,6 +23,7 @@ from common.config import ServiceConfig, ZenohConfig, load_config, register
 from common.messages import ImuSample
 from common.runtime import Service, run_service, setup_logging
 from common.transport import Node, open_session
+from common.transport.local import free_loopback_port
 
 PING_KEY = "bench/ping"
 PONG_KEY = "bench/pong"
@@ -44,13 +44,6 @@ class EchoService(Service):
     def setup(self) -> None:
         pub = self.node.publisher(PONG_KEY, ImuSample)
         self.node.subscriber(PING_KEY, ImuSample, lambda m: pub.put(m, m.src_t_ns))
-
-
-def free_port() -> int:
-    """A free TCP port on loopback."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _echo_raw(listen: str, rig: str) -> int:
@@ -95,7 +88,7 @@ def run(argv: Sequence[str] = ()) -> dict:
     p.add_argument("--block", type=int, default=100, help="round trips per alternating block")
     args, _ = p.parse_known_args(argv)
     rig = f"bench{os.getpid()}"
-    port_project, port_raw = free_port(), free_port()
+    port_project, port_raw = free_loopback_port(), free_loopback_port()
     ep_project, ep_raw = f"tcp/127.0.0.1:{port_project}", f"tcp/127.0.0.1:{port_raw}"
     me = [sys.executable, "-m", "benchmarks.transport"]
     procs = [

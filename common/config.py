@@ -248,16 +248,6 @@ def validate(cls: type[_T], data: Mapping[str, Any], where: str) -> _T:
         raise ConfigError(f"{where} config: " + "; ".join(lines)) from None
 
 
-def _register_service_configs() -> None:
-    """Import the modules that define service config sections (they call :func:`register`)."""
-    import importlib
-
-    for module in ("common.service_configs",):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # only tolerate the module itself being absent
-            if exc.name != module:
-                raise
-
-
-_register_service_configs()
+# The service sections register themselves on import; they need the names above, so the
+# import comes last (one place still validates every file).
+from common import service_configs  # noqa: E402, F401

@@ -26,7 +26,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import ClassVar
 
 from common.config import ConfigError, ServiceConfig, load_config
@@ -179,7 +179,7 @@ def _toml_list(items: Sequence[str]) -> str:
 
 def service_main(service_cls: type[Service], description: str,
                  argv: Sequence[str] | None = None,
-                 extra_args: callable | None = None) -> int:
+                 extra_args: Callable[[argparse.ArgumentParser], None] | None = None) -> int:
     """Parse the command line, load the config and run ``service_cls``. Returns the exit code.
 
     ``extra_args(parser)`` may add service-specific flags; they are ignored by the loader

@@ -21,7 +21,6 @@ import ctypes
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -44,7 +43,7 @@ from common.messages import (
     RobotState,
     SceneState,
 )
-from common.transport.local import LOCAL_BASE_PORT
+from common.transport.local import LOCAL_BASE_PORT, free_loopback_ports
 from common.transport.session import close_session, open_session
 
 #: start order: the robot first (loading MuJoCo takes longest), the operator last
@@ -71,24 +70,8 @@ def task_objects(task: str) -> list[str]:
 
 
 def free_base_port(count: int = len(STACK_SERVICES) + 1) -> int:
-    """A base port with ``count`` free consecutive loopback ports (for tests and benchmarks).
-
-    Best effort: another program may take a port between this check and its use.
-    """
-    for _ in range(100):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base + count >= 65000:
-            continue
-        try:
-            for port in range(base, base + count):
-                with socket.socket() as t:
-                    t.bind(("127.0.0.1", port))
-        except OSError:
-            continue
-        return base
-    raise RuntimeError("no free block of loopback ports found")
+    """A base port with ``count`` free consecutive loopback ports (for tests and benchmarks)."""
+    return free_loopback_ports(count)
 
 
 class Stack:

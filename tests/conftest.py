@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -12,14 +11,14 @@ from collections.abc import Iterator, Sequence
 
 import pytest
 
+from common.transport.local import free_loopback_port
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def free_port() -> int:
     """A free TCP port on loopback."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return free_loopback_port()
 
 
 class Processes:

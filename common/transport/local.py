@@ -8,6 +8,8 @@ all the ports and listen on none.
 
 from __future__ import annotations
 
+import socket
+
 LOCAL_HOST = "127.0.0.1"
 LOCAL_BASE_PORT = 7450
 #: service name -> its loopback port offset; new services take the next free offset
@@ -35,3 +37,30 @@ def local_mesh(service: str | None,
         return [], all_eps
     mine = local_endpoint(service, base_port)
     return [mine], [ep for ep in all_eps if ep != mine]
+
+
+def free_loopback_port() -> int:
+    """A TCP port free on loopback now (for tests and benchmarks; another program may take it
+    before it is used)."""
+    with socket.socket() as s:
+        s.bind((LOCAL_HOST, 0))
+        return s.getsockname()[1]
+
+
+def free_loopback_ports(count: int = len(LOCAL_SERVICES)) -> int:
+    """The first of ``count`` consecutive loopback ports free now (a mesh's ``base_port``).
+
+    Best effort, like :func:`free_loopback_port`.
+    """
+    for _ in range(100):
+        base = free_loopback_port()
+        if base + count >= 65000:
+            continue
+        try:
+            for port in range(base, base + count):
+                with socket.socket() as t:
+                    t.bind((LOCAL_HOST, port))
+        except OSError:
+            continue
+        return base
+    raise RuntimeError("no free block of loopback ports found")

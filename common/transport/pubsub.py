@@ -42,8 +42,7 @@ class Publisher(Generic[M]):
                             f"not {type(msg).__name__}")
         with self._lock:
             self._seq += 1
-            msg.seq = self._seq
-            msg.t_ns = time.time_ns()
+            msg.stamped(self._seq)
             if src_t_ns is not None:
                 msg.src_t_ns = src_t_ns
             elif not msg.src_t_ns:

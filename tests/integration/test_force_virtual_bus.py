@@ -6,7 +6,6 @@ No namespace needed; what reaches the device is read from the driver's metrics.
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 import time
@@ -18,37 +17,15 @@ import pytest
 from common.config import ZenohConfig
 from common.messages import FingertipForce, Metrics
 from common.transport import open_session
+from common.transport.local import free_loopback_ports
 
 pytestmark = [pytest.mark.integration]
 REPO = Path(__file__).resolve().parents[2]
 TIPS = ("thumb", "index", "middle", "ring", "little")
 
 
-def free_base_port(span: int = 7) -> int:
-    """A base port whose next `span` loopback ports are free now."""
-    for _ in range(50):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base + span > 65000:
-            continue
-        try:
-            socks = []
-            for p in range(base, base + span):
-                sock = socket.socket()
-                socks.append(sock)
-                sock.bind(("127.0.0.1", p))
-            return base
-        except OSError:
-            continue
-        finally:
-            for sock in socks:
-                sock.close()
-    raise RuntimeError("no free port range on loopback")
-
-
 def test_default_stack_renders_eq9_on_simulated_exoskeleton(tmp_path):
-    base = free_base_port()
+    base = free_loopback_ports(7)
     common = ["--set", f"zenoh.local_base_port={base}", "--set", "metrics_period_s=0.2",
               "--log-level", "warning"]
     procs = [subprocess.Popen([sys.executable, "-m", f"services.{name}", *common],

@@ -38,54 +38,50 @@ def _client(router_ep):
     return open_session(ZenohConfig(mode="client", connect=[router_ep]), None)
 
 
-def test_two_processes_exchange_messages_through_a_router(processes, rig, router):
+@pytest.fixture
+def echo_client(processes, rig, router):
+    """An echo service behind the router, and this test's session, ping publisher and pongs."""
     _echo(processes, rig, router)
     session = _client(router)
     node = Node(session, rig, "test_client")
     got: list[ImuSample] = []
     node.subscriber("bench/pong", ImuSample, got.append)
     pub = node.publisher("bench/ping", ImuSample)
+    yield session, pub, got
+    node.close()
+    session.close()
+
+
+def test_two_processes_exchange_messages_through_a_router(echo_client):
+    _, pub, got = echo_client
     q = np.array([0.5, 0.5, 0.5, 0.5])
-    try:
-        wait_for(lambda: (pub.put(ImuSample(hand_quat=q), src_t_ns=42), got)[1], 15,
-                 period_s=0.1, what="an echoed sample")
-        assert got[0].src_t_ns == 42  # carried through the other process
-        np.testing.assert_allclose(got[0].hand_quat, q)
-    finally:
-        node.close()
-        session.close()
+    wait_for(lambda: (pub.put(ImuSample(hand_quat=q), src_t_ns=42), got)[1], 15,
+             period_s=0.1, what="an echoed sample")
+    assert got[0].src_t_ns == 42  # carried through the other process
+    np.testing.assert_allclose(got[0].hand_quat, q)
 
 
-def test_bad_samples_are_counted_and_dropped_by_the_receiver(processes, rig, router):
-    _echo(processes, rig, router)
-    session = _client(router)
-    node = Node(session, rig, "test_client")
-    got: list[ImuSample] = []
-    node.subscriber("bench/pong", ImuSample, got.append)
-    pub = node.publisher("bench/ping", ImuSample)
+def test_bad_samples_are_counted_and_dropped_by_the_receiver(echo_client, rig, router):
+    session, pub, got = echo_client
     raw = session.declare_publisher(f"teleop/{rig}/bench/ping")
-    try:
-        wait_for(lambda: (pub.put(ImuSample()), got)[1], 15, period_s=0.1, what="echo up")
-        time.sleep(0.3)  # let echoes of the warm-up samples drain
-        n_before = len(got)
-        bad = ImuSample().stamped(1).to_dict()
-        bad["hand_quat"] = [float("nan"), 0.0, 0.0, 0.0]
-        for payload in (b"garbage", msgpack.packb(bad)):
-            raw.put(payload)
-        time.sleep(0.5)
-        assert len(got) == n_before  # nothing echoed for the bad ones
-        result = subprocess.run(
-            [sys.executable, "-m", "services.cli", "status", "--rig", rig, "--mode", "client",
-             "--connect", router, "--json", "--listen-s", "1.5"],
-            capture_output=True, text=True, timeout=30)
-        status = json.loads(result.stdout)
-        counters = status["services"]["bench_echo"]["counters"]
-        assert counters["bench/ping.rejected"] == 2
-        assert counters["bench/ping.rejected.hand_quat"] == 1
-        assert counters["bench/ping.rejected.<payload>"] == 1
-    finally:
-        node.close()
-        session.close()
+    wait_for(lambda: (pub.put(ImuSample()), got)[1], 15, period_s=0.1, what="echo up")
+    time.sleep(0.3)  # let echoes of the warm-up samples drain
+    n_before = len(got)
+    bad = ImuSample().stamped(1).to_dict()
+    bad["hand_quat"] = [float("nan"), 0.0, 0.0, 0.0]
+    for payload in (b"garbage", msgpack.packb(bad)):
+        raw.put(payload)
+    time.sleep(0.5)
+    assert len(got) == n_before  # nothing echoed for the bad ones
+    result = subprocess.run(
+        [sys.executable, "-m", "services.cli", "status", "--rig", rig, "--mode", "client",
+         "--connect", router, "--json", "--listen-s", "1.5"],
+        capture_output=True, text=True, timeout=30)
+    status = json.loads(result.stdout)
+    counters = status["services"]["bench_echo"]["counters"]
+    assert counters["bench/ping.rejected"] == 2
+    assert counters["bench/ping.rejected.hand_quat"] == 1
+    assert counters["bench/ping.rejected.<payload>"] == 1
 
 
 def test_status_shows_a_service_appear_and_disappear(processes, rig, router):
