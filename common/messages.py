@@ -115,14 +115,11 @@ class Message:
     # -- encoding ---------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The msgpack-ready map: numpy arrays become lists of floats."""
-        out: dict[str, Any] = {"v": self.VERSION}
-        for name, encode_field, _ in _codecs_of(type(self)):
-            out[name] = encode_field(getattr(self, name))
-        return out
+        return _codec_of(type(self)).to_dict(self)
 
     def encode(self) -> bytes:
         """msgpack bytes of :meth:`to_dict`."""
-        return _packb(self.to_dict())
+        return _packb(_codec_of(type(self)).to_dict(self))
 
     # -- decoding ---------------------------------------------------------------------
     @classmethod
@@ -133,27 +130,12 @@ class Message:
         except Exception as exc:  # msgpack raises many types: fold them into one
             raise MessageError(cls.__name__, "<payload>",
                                f"not msgpack ({type(exc).__name__})") from None
-        return cls.from_dict(obj)
+        return _codec_of(cls).from_dict(obj)
 
     @classmethod
     def from_dict(cls: type[M], obj: Any) -> M:
         """Validate a decoded map and build the message. Raises :class:`MessageError`."""
-        if type(obj) is not dict:
-            raise MessageError(cls.__name__, "<payload>",
-                               f"expected a map, got {type(obj).__name__}")
-        version = obj.get("v")
-        if type(version) is not int or version != cls.VERSION:
-            reason = ("missing schema version" if version is None else
-                      f"unknown schema version {version!r} (this build speaks {cls.VERSION})")
-            raise MessageError(cls.__name__, "v", reason)
-        kwargs: dict[str, Any] = {}
-        get = obj.get
-        for name, _, check_field in _codecs_of(cls):
-            value = get(name, _MISSING)
-            if value is _MISSING:
-                raise MessageError(cls.__name__, name, "missing")
-            kwargs[name] = check_field(value)
-        return cls(**kwargs)
+        return _codec_of(cls).from_dict(obj)
 
     def stamped(self: M, seq: int, t_ns: int | None = None) -> M:
         """Set ``seq`` and ``t_ns`` (now if None) in place and return self: what publishers do."""
@@ -165,19 +147,125 @@ class Message:
 _MISSING = object()
 _packb = msgpack.Packer(use_bin_type=True, autoreset=True).pack
 _NUMBER_TYPES = frozenset((float, int))
-Codec = tuple[str, Callable[[Any], Any], Callable[[Any], Any]]
-_CODEC_CACHE: dict[type, tuple[Codec, ...]] = {}
 
 
-def _codecs_of(cls: type) -> tuple[Codec, ...]:
-    """``(name, encode, check)`` per field, built once per class: the hot path does no dispatch."""
-    codecs = _CODEC_CACHE.get(cls)
-    if codecs is None:
-        codecs = tuple((f.name, _encoder(f.metadata["spec"]),
-                        _checker(cls.__name__, f.name, f.metadata["spec"]))
-                       for f in dataclasses.fields(cls) if "spec" in f.metadata)
-        _CODEC_CACHE[cls] = codecs
-    return codecs
+@dataclass(frozen=True, slots=True)
+class _Codec:
+    """The two hot functions of one message class, generated once (see :func:`_build_codec`)."""
+
+    to_dict: Callable[[Any], dict[str, Any]]
+    from_dict: Callable[[Any], Any]
+
+
+_CODEC_CACHE: dict[type, _Codec] = {}
+
+
+def _codec_of(cls: type) -> _Codec:
+    codec = _CODEC_CACHE.get(cls)
+    if codec is None:
+        codec = _CODEC_CACHE[cls] = _build_codec(cls)
+    return codec
+
+
+def _build_codec(cls: type) -> _Codec:
+    """Generate straight-line ``to_dict``/``from_dict`` for ``cls`` (as dataclasses does).
+
+    Every message crosses these on every hop, so they do no per-field dispatch. Each field
+    gets an inline test that accepts only values its full checker (:func:`_checker`) would
+    accept unchanged; anything else (wrong type, NaN, out of range, missing) goes to that
+    checker, which returns the normalised value or raises the precise :class:`MessageError`.
+    The inline tests are a fast path, never a second definition of what is valid.
+    """
+    mtype = cls.__name__
+    specs = [(f.name, f.metadata["spec"]) for f in dataclasses.fields(cls)
+             if "spec" in f.metadata]
+    env: dict[str, Any] = {"cls": cls, "MessageError": MessageError, "MISSING": _MISSING,
+                           "ndarray": np.ndarray, "encode_vec": _encode_vec,
+                           "isfinite": math.isfinite, "VERSION": cls.VERSION}
+    enc = ["def to_dict(self):"]
+    dec = ["def from_dict(obj):",
+           "    if type(obj) is not dict:",
+           f"        raise MessageError({mtype!r}, '<payload>',",
+           "                           f'expected a map, got {type(obj).__name__}')",
+           "    get = obj.get",
+           "    version = get('v')",
+           "    if type(version) is not int or version != VERSION:",
+           "        bad_version(version)"]
+    env["bad_version"] = _version_error(cls)
+    for i, (name, spec) in enumerate(specs):
+        env[f"check{i}"] = _missing_or(mtype, name, _checker(mtype, name, spec))
+        enc.append(f"    a{i} = self.{name}")
+        enc.extend(f"    {line}" for line in _encode_lines(f"a{i}", spec, env, i))
+        dec.append(f"    x{i} = get({name!r}, MISSING)")
+        test = _fast_test(f"x{i}", spec, env, i)
+        if test is None:
+            dec.append(f"    x{i} = check{i}(x{i})")
+        else:
+            dec.append(f"    if not ({test}):")
+            dec.append(f"        x{i} = check{i}(x{i})")
+    items = ", ".join(f"{name!r}: a{i}" for i, (name, _) in enumerate(specs))
+    enc.append(f"    return {{'v': VERSION, {items}}}")
+    kwargs = ", ".join(f"{name}=x{i}" for i, (name, _) in enumerate(specs))
+    dec.append(f"    return cls({kwargs})")
+    exec(compile("\n".join(enc + [""] + dec), f"<codec {mtype}>", "exec"), env)  # noqa: S102
+    return _Codec(env["to_dict"], env["from_dict"])
+
+
+def _version_error(cls: type) -> Callable[[Any], None]:
+    def bad_version(version: Any) -> None:
+        reason = ("missing schema version" if version is None else
+                  f"unknown schema version {version!r} (this build speaks {cls.VERSION})")
+        raise MessageError(cls.__name__, "v", reason)
+    return bad_version
+
+
+def _missing_or(mtype: str, name: str, check: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    def check_present(value: Any) -> Any:
+        if value is _MISSING:
+            raise MessageError(mtype, name, "missing")
+        return check(value)
+    return check_present
+
+
+def _bounds_test(var: str, spec: Spec) -> str:
+    parts = []
+    if spec.lo is not None:
+        parts.append(f"{var} >= {float(spec.lo)!r}")
+    if spec.hi is not None:
+        parts.append(f"{var} <= {float(spec.hi)!r}")
+    return "".join(f" and {p}" for p in parts)
+
+
+def _fast_test(var: str, spec: Spec, env: dict[str, Any], i: int) -> str | None:
+    """An expression true only for a value the field's checker accepts as it is."""
+    kind = spec.kind
+    if kind == "int":
+        return f"type({var}) is int{_bounds_test(var, spec)}"
+    if kind == "float":
+        return f"type({var}) is float and isfinite({var}){_bounds_test(var, spec)}"
+    if kind == "bool":
+        return f"type({var}) is bool"
+    if kind == "str":
+        if spec.choices is None:
+            return f"type({var}) is str"
+        env[f"choices{i}"] = frozenset(spec.choices)
+        return f"type({var}) is str and {var} in choices{i}"
+    return None  # vec, strs, map: the checker itself (it has its own fast paths)
+
+
+def _encode_lines(var: str, spec: Spec, env: dict[str, Any], i: int) -> list[str]:
+    """Statements turning attribute value ``var`` into its wire form, in place."""
+    kind = spec.kind
+    if kind == "vec":
+        return [f"if type({var}) is ndarray and {var}.ndim == 1 and {var}.dtype.kind == 'f':",
+                f"    {var} = {var}.tolist()",
+                "else:",
+                f"    {var} = encode_vec({var})"]
+    if kind == "int":
+        return [f"if type({var}) is not int:", f"    {var} = int({var})"]
+    if kind == "float":
+        return [f"if type({var}) is not float:", f"    {var} = float({var})"]
+    return []
 
 
 def _encode_vec(value: Any) -> list[float]:
@@ -186,16 +274,6 @@ def _encode_vec(value: Any) -> list[float]:
             value = value.astype(np.float64)
         return (value if value.ndim == 1 else value.ravel()).tolist()
     return [float(v) for v in value]
-
-
-def _encoder(spec: Spec) -> Callable[[Any], Any]:
-    if spec.kind == "vec":
-        return _encode_vec
-    if spec.kind == "float":
-        return float
-    if spec.kind == "int":
-        return int
-    return lambda v: v
 
 
 def _checker(mtype: str, fname: str, spec: Spec) -> Callable[[Any], Any]:

@@ -35,6 +35,9 @@ from common.transport.session import close_session, open_session
 
 log = logging.getLogger(__name__)
 SHUTDOWN_BUDGET_S = 2.0
+#: A tick this late [s] is counted as ``tick.stalls``: the process was not scheduled (a
+#: loaded machine), which tests and operators must tell apart from slow service logic.
+TICK_STALL_S = 0.025
 
 
 class Service:
@@ -122,6 +125,8 @@ def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.E
     while not stop.is_set():
         now = time.monotonic()
         if period_s is not None and now >= next_tick:
+            if now - next_tick > TICK_STALL_S:  # the OS did not run this process on time
+                node.metrics.inc("tick.stalls")
             with node.lock:
                 service.tick(now)
             next_tick += period_s

@@ -42,6 +42,19 @@ class LatencyWindow:
                 "n": float(self.count)}
 
 
+class Counter:
+    """A counter handle for one writer thread: ``c.value += 1`` with no lock and no lookup.
+
+    The per-sample hot path (a subscriber's receive thread) counts through these; the
+    registry sums the handles of a name when it takes a snapshot.
+    """
+
+    __slots__ = ("value",)
+
+    def __init__(self) -> None:
+        self.value = 0
+
+
 class MetricsRegistry:
     """Thread-safe counters, latency windows and gauges of one service."""
 
@@ -50,6 +63,22 @@ class MetricsRegistry:
         self.counters: dict[str, int] = defaultdict(int)
         self.latencies: dict[str, LatencyWindow] = {}
         self.values: dict[str, float | str] = {}
+        self._handles: dict[str, list[Counter]] = defaultdict(list)
+
+    def counter(self, name: str) -> Counter:
+        """A new handle counting into ``name``, for one writer thread (see :class:`Counter`)."""
+        handle = Counter()
+        with self._lock:
+            self._handles[name].append(handle)
+        return handle
+
+    def window(self, name: str) -> LatencyWindow:
+        """The latency window ``name``, for recording from one thread without the lock."""
+        with self._lock:
+            window = self.latencies.get(name)
+            if window is None:
+                window = self.latencies[name] = LatencyWindow()
+            return window
 
     def inc(self, name: str, by: int = 1) -> None:
         """Add ``by`` to counter ``name``."""
@@ -73,6 +102,8 @@ class MetricsRegistry:
         """Counters, flattened latency summaries (``<name>_p50`` …) and gauges."""
         with self._lock:
             counters = dict(self.counters)
+            for name, handles in self._handles.items():
+                counters[name] = counters.get(name, 0) + sum(h.value for h in handles)
             lat: dict[str, float] = {}
             for name, window in self.latencies.items():
                 for k, v in window.percentiles().items():

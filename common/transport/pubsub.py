@@ -11,7 +11,7 @@ from typing import Generic, TypeVar
 import zenoh
 
 from common.messages import Message, MessageError
-from common.transport.metrics import MetricsRegistry
+from common.transport.metrics import Counter, MetricsRegistry
 
 log = logging.getLogger(__name__)
 M = TypeVar("M", bound=Message)
@@ -30,8 +30,7 @@ class Publisher(Generic[M]):
         self.key = key
         self.msg_type = msg_type
         self._pub = session.declare_publisher(key)
-        self._metrics = metrics
-        self._counter = counter
+        self._published = metrics.counter(counter)  # written under self._lock only
         self._seq = 0
         self._lock = threading.Lock()
 
@@ -48,8 +47,8 @@ class Publisher(Generic[M]):
             elif not msg.src_t_ns:
                 msg.src_t_ns = msg.t_ns  # a source sample: it is its own origin
             payload = msg.encode()
+            self._published.value += 1
         self._pub.put(payload)
-        self._metrics.inc(self._counter)
 
     def has_subscribers(self) -> bool:
         """True once some subscriber on the fabric matches this key (Zenoh matching status).
@@ -99,6 +98,10 @@ class Subscriber(Generic[M]):
         self._name = name
         self._lock = lock
         self._logged: set[str] = set()
+        # hot-path handles: only this subscriber's receive thread writes them
+        self._received: Counter = metrics.counter(f"{name}.received")
+        self._conflated: Counter = metrics.counter(f"{name}.conflated")
+        self._age_ms = metrics.window(f"{name}.age")
         self._pending: tuple[M, float] | None = None
         self._wake = threading.Condition()
         self._closed = False
@@ -122,9 +125,9 @@ class Subscriber(Generic[M]):
                             sample.key_expr, exc)
             return
         now_s = time.monotonic()
-        metrics.inc(f"{self._name}.received")
+        self._received.value += 1
         if msg.src_t_ns:
-            metrics.observe_ms(f"{self._name}.age", (time.time_ns() - msg.src_t_ns) * 1e-6)
+            self._age_ms.record((time.time_ns() - msg.src_t_ns) * 1e-6)
         if self._every is not None:
             try:
                 self._every(msg)
@@ -134,7 +137,7 @@ class Subscriber(Generic[M]):
         if self._worker is not None:
             with self._wake:
                 if self._pending is not None:
-                    metrics.inc(f"{self._name}.conflated")
+                    self._conflated.value += 1
                 self._pending = (msg, now_s)
                 self._wake.notify()
             return

@@ -152,12 +152,17 @@ def test_network_loss_holds_then_safe_stops_and_needs_rearm(stack, docker_client
     assert drift_rad[:IIWA_DOF].max() < STILL_RAD, drift_rad
     assert drift_rad[IIWA_DOF:].max() < WRIST_SETTLE_RAD, drift_rad
 
-    deadline = time.monotonic() + 30.0
+    # Zenoh notices the dead link at its lease (10 s) and reconnects within ~1 s of that;
+    # seen here: targets back 4-7 s after the reconnect. 60 s covers a loaded CI machine.
+    deadline = time.monotonic() + 60.0
     counts: dict = {}
     while time.monotonic() < deadline and not counts.get("teleop/sim/robot/arm/target"):
         counts = _robot_side(stack, ["listen", "--key", "robot/arm/target", "--seconds", "2"]
                              ).last["counts"]
-    assert counts.get("teleop/sim/robot/arm/target", 0) > 0, "the link never came back"
+    if not counts.get("teleop/sim/robot/arm/target"):
+        logs = {svc: stack.container(svc).logs(tail=25).decode(errors="replace")
+                for svc in ("router-robot", "router-operator", "arm_mapper")}
+        raise AssertionError(f"the link never came back, 60 s after the reconnect: {logs}")
     # reset + arm from the operator side bring it back (if the simulated operator has not)
     _arm(stack)
     assert _modes_seen_from_robot_side(stack) & set(MOVING)

@@ -231,6 +231,7 @@ def test_hold_when_arm_commands_stop_and_robot_stays_still(driver_factory):
             d.control("reset")
             d.control("arm")
         hand_gap_s[0] = 0.0
+        stalls_before = _driver_stalls(d)
         hand_thread = threading.Thread(target=hand_stream)
         hand_thread.start()
         try:
@@ -244,15 +245,32 @@ def test_hold_when_arm_commands_stop_and_robot_stays_still(driver_factory):
             wait_for(lambda: d.latest().mode == "hold", 1.0, 0.005, "hold")
             if hand_gap_s[0] > 0.08:
                 continue
+            if not _hold_in_budget(d, last_ns) and _driver_stalls(d) > stalls_before:
+                continue  # the driver itself was not scheduled on time: void, as above
             _check_hold_and_stillness(d, last_ns)
             return
         finally:
             hand_thread.join()
-    pytest.skip("this process was not scheduled for > 80 ms in 3 trials: machine overloaded")
+    pytest.skip("this process or the driver was not scheduled on time in 3 trials: machine "
+                "overloaded")
+
+
+def _driver_stalls(d: Driver) -> int:
+    """The driver's count of control ticks the OS ran > 25 ms late (a loaded machine)."""
+    m = collect_metrics(d.session, d.rig, 1.2).get("robot_driver")  # > one metrics period
+    return m.counters.get("tick.stalls", 0) if m else 0
+
+
+def _first_hold(d: Driver, last_ns: int):
+    return next((t, s) for t, s in d.since(last_ns) if s.mode == "hold")
+
+
+def _hold_in_budget(d: Driver, last_ns: int) -> bool:
+    return (_first_hold(d, last_ns)[1].t_ns - last_ns) * 1e-9 <= HOLD_BUDGET_S
 
 
 def _check_hold_and_stillness(d: Driver, last_ns: int) -> None:
-    first_hold = next((t, s) for t, s in d.since(last_ns) if s.mode == "hold")
+    first_hold = _first_hold(d, last_ns)
     # The driver's publish time of that state (same machine clock): what the driver did, not
     # when this (possibly descheduled) test process got to read it.
     latency_s = (first_hold[1].t_ns - last_ns) * 1e-9

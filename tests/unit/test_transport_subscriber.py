@@ -64,8 +64,9 @@ def test_conflating_subscriber_hands_a_slow_handler_only_the_newest_sample():
     time.sleep(0.05)
     sub.undeclare()
     assert seen == [1, 9]  # 2..8 skipped: no backlog
-    assert metrics.counters["operator/imu.conflated"] == 7
-    assert metrics.counters["operator/imu.received"] == 9
+    counters = metrics.snapshot()[0]
+    assert counters["operator/imu.conflated"] == 7
+    assert counters["operator/imu.received"] == 9
 
 
 def test_plain_subscriber_delivers_every_valid_sample_and_counts_bad_ones():
@@ -78,5 +79,7 @@ def test_plain_subscriber_delivers_every_valid_sample_and_counts_bad_ones():
         session.callback(_sample(seq))
     session.callback(_Sample(b"\x00garbage"))
     assert seen == [1, 2, 3]
-    assert metrics.counters["operator/imu.rejected"] == 1
-    assert metrics.counters["operator/imu.rejected.<payload>"] == 1
+    counters = metrics.snapshot()[0]
+    assert counters["operator/imu.received"] == 3
+    assert counters["operator/imu.rejected"] == 1
+    assert counters["operator/imu.rejected.<payload>"] == 1
