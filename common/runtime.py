@@ -20,6 +20,7 @@ SIGINT/SIGTERM stop the loop; everything is undeclared and the session closed wi
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import signal
@@ -95,6 +96,11 @@ def run_service(service_cls: type[Service], config: ServiceConfig,
     code = 0
     try:
         service.setup()
+        # Everything set up so far (models, solvers, sessions) lives for the whole run: keep
+        # it out of the cyclic collector, whose full passes over it were the latency tails'
+        # millisecond pauses. Per-message garbage is still collected.
+        gc.collect()
+        gc.freeze()
         log.info("%s up on rig %r (%s mode)", service_cls.name, config.rig, config.zenoh.mode)
         _loop(service, node, config, stopper.event)
     except Exception:
