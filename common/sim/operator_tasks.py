@@ -25,6 +25,7 @@ from common.sim.operator_arm import READY_POSE_RAD
 __all__ = [
     "OBJECTS",
     "TASK_NAMES",
+    "THUMB_ALONGSIDE_RAD",
     "CloseHand",
     "Engage",
     "FeelGrip",
@@ -38,6 +39,8 @@ __all__ = [
     "Step",
     "WaitFor",
     "build_task",
+    "power_grasp_pose",
+    "side_grasp_frame",
 ]
 
 TargetFn = Callable[[SimOperator, Observation], np.ndarray | None]
@@ -325,14 +328,15 @@ class CloseHand(Step):
 
 
 class FeelGrip(Step):
-    """Before lifting, wait until the grip feels right: the thumb and ``fingers`` others
-    pressing (felt force ≥ the threshold) — the robot's fingers lag the glove. Goes on after
-    ``timeout_s`` anyway (without force feedback there is nothing to feel)."""
+    """Before lifting, wait until the grip feels right: ``fingers`` fingers pressing (felt
+    force ≥ the threshold), and the thumb too if ``thumb`` — the robot's fingers lag the
+    glove. Goes on after ``timeout_s`` anyway (without force feedback there is nothing to
+    feel)."""
 
     def __init__(self, name: str, fingers: int = 2, timeout_s: float = 3.0,
-                 settle_s: float = 0.3) -> None:
+                 settle_s: float = 0.3, thumb: bool = True) -> None:
         super().__init__(name, timeout_s)
-        self.fingers, self.settle_s = fingers, settle_s
+        self.fingers, self.settle_s, self.thumb = fingers, settle_s, thumb
         self._since: float | None = None
 
     def start(self, op: SimOperator, obs: Observation) -> None:
@@ -341,7 +345,7 @@ class FeelGrip(Step):
 
     def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
         felt = np.asarray(obs.felt_force_n) >= op.params.force_threshold_n
-        if felt[0] and int(felt[1:].sum()) >= self.fingers:
+        if (felt[0] or not self.thumb) and int(felt[1:].sum()) >= self.fingers:
             self._since = obs.t_s if self._since is None else self._since
             if obs.t_s - self._since >= self.settle_s:
                 return True
@@ -400,23 +404,27 @@ OBJECTS: dict[str, ObjectInfo] = {
 ROBOT_TO_HUMAN_SCALE = 1.0 / 1.5  # the robot hand is about 1.5× a human hand (eq 2's α)
 
 
-def side_grasp_frame(name: str) -> FrameFn:
-    """Palm frame for grasping upright object ``name`` from the robot's side, thumb up.
+def side_grasp_frame(name: str, heading_rad: float = 0.5 * np.pi) -> FrameFn:
+    """Palm frame for grasping upright object ``name`` from its side, thumb up.
 
-    The palm faces the object along the line from the robot base to it, the thumb points up
-    and the fingers run across that line, so they wrap around the object's far side while
-    the thumb closes on its near side (the placement ``common.sim.grasp_trials`` uses for
-    its side power grasps).
+    ``heading_rad`` turns the palm normal about the vertical away from the line from the
+    robot base to the object: 0 has the palm facing away from the robot (fingers across
+    that line); π/2 (default) has the forearm along the reach with the fingers pointing
+    away from the robot and the palm facing left, as a person grasps a bottle in front of
+    them with the right hand. From the robot's start pose (fingers down, palm toward the
+    base) that is a 100° turn the arm follows smoothly; the palm facing away needs 150°,
+    which winds the iiwa's last joint onto its limit, and the arm IK then swings through
+    another configuration and sweeps the hand into the table.
     """
 
     def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
         pose = obs.objects.get(name)
         if pose is None:
             return None
-        phi = float(np.arctan2(pose[1], pose[0]))
-        radial = np.array([np.cos(phi), np.sin(phi), 0.0])
+        phi = float(np.arctan2(pose[1], pose[0])) + heading_rad
+        facing = np.array([np.cos(phi), np.sin(phi), 0.0])  # the palm normal
         y = np.array([0.0, 0.0, 1.0])  # thumb up
-        z = -radial  # dorsal toward the robot: the palm faces the object
+        z = -facing  # dorsal away from the object: the palm faces it
         return np.stack([np.cross(y, z), y, z], axis=1)
 
     return frame
@@ -499,16 +507,30 @@ def calibration_steps(params: OperatorParams, hand: HandModel,
     ]
 
 
+#: Thumb of the side power grasp (thumb_cmc_abd, thumb_cmc_flex, thumb_mcp_flex, thumb_ip
+#: [rad]): laid along the object, not opposed. With the thumb up, the 1.5× robot thumb
+#: (MCP 12 cm above the palm centre) opposes onto the bottle's shoulder and presses it into
+#: the table (~50 N measured) instead of wrapping it, and tips it out of the fingers on the
+#: lift; laid alongside, the fingers alone press the bottle into the palm.
+THUMB_ALONGSIDE_RAD = (0.0, 0.3, 0.2, 0.1)
+
+
+def power_grasp_pose(hand: HandModel, diameter_m: float) -> np.ndarray:
+    """The operator's side power grasp (human ``q20`` [rad]) of an object ``diameter_m`` wide
+    (robot scale): the fingers of ``HandModel.power_grasp`` at half the object's human-scale
+    diameter, so that a finger still has closure left when it touches (it stops there by
+    feel and squeezes on), and the thumb :data:`THUMB_ALONGSIDE_RAD`."""
+    q = hand.power_grasp(max(0.01, 0.5 * diameter_m * ROBOT_TO_HUMAN_SCALE))
+    q[:4] = THUMB_ALONGSIDE_RAD
+    return q
+
+
 def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float) -> list[Step]:
     info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
-    d_human = info.diameter_m * ROBOT_TO_HUMAN_SCALE
     # Flat, open hand on the way in: curled fingers would hook the object, and a thumb
     # out of the palm plane would knock it over before the palm is there.
     preshape = hand.pose("open")
-    # A little tighter than the object (0.85 × its human-scale diameter): the digits that
-    # touch stop by feel and squeeze on. Much tighter (0.3–0.6 tried) closes so hard and fast
-    # that the fingers knock the bottle over or slip off it.
-    grasp = hand.power_grasp(max(0.01, 0.85 * d_human))
+    grasp = power_grasp_pose(hand, info.diameter_m)
     frame = side_grasp_frame(name)
     return [
         ShapeHand("preshape", preshape, 0.8),
@@ -519,11 +541,12 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
               settle_s=0.3, timeout_s=25.0, orient=frame),
         Reach("descend", _grasp_point(name, 0.10, frame_fn=frame), tol_m=0.015, settle_s=0.3,
               timeout_s=15.0, speed_scale=0.5),
-        Reach("reach", _grasp_point(name, 0.008, lead_m=0.045, frame_fn=frame), tol_m=0.01,
-              settle_s=0.4,
-              timeout_s=15.0, speed_scale=0.4),
+        # the palm on the object: with a gap of 1.5 cm the fingers wrap it without pressing
+        # it into the palm and it slips on the lift
+        Reach("reach", _grasp_point(name, 0.0, lead_m=0.045, frame_fn=frame), tol_m=0.01,
+              settle_s=0.4, timeout_s=15.0, speed_scale=0.4),
         CloseHand("grasp", grasp, duration_s=1.8),
-        FeelGrip("feel_grip"),
+        FeelGrip("feel_grip", fingers=3, thumb=False),
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
         Hold("hold", hold_s),
     ]

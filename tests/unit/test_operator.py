@@ -173,9 +173,11 @@ def test_operator_grasps_and_lifts_through_a_mapping_it_only_roughly_knows(grasp
     # the lift height
     grasp_z = BOTTLE[2] + OBJECTS["bottle"].grasp_height_m
     assert loop.robot_hand[2] - grasp_z == pytest.approx(0.12, abs=0.02)
-    # the hand turned to a side grasp: palm facing the bottle from the robot, thumb up
+    # the hand turned to a side grasp: forearm along the reach (fingers pointing away from
+    # the robot), palm facing the bottle from its right, thumb up
     phi = np.arctan2(BOTTLE[1], BOTTLE[0])
-    assert -loop.hand_rot[:, 2] @ np.array([np.cos(phi), np.sin(phi), 0.0]) > 0.8
+    assert loop.hand_rot[:, 0] @ np.array([np.cos(phi), np.sin(phi), 0.0]) > 0.8
+    assert -loop.hand_rot[:, 2] @ np.array([-np.sin(phi), np.cos(phi), 0.0]) > 0.8
     assert loop.hand_rot[2, 1] > 0.8
 
 
