@@ -147,6 +147,40 @@ class Message:
 _MISSING = object()
 _packb = msgpack.Packer(use_bin_type=True, autoreset=True).pack
 _NUMBER_TYPES = frozenset((float, int))
+_FLOAT_ONLY = frozenset((float,))
+
+
+class WireFloats(list):
+    """A float vector exactly as it arrived and was validated (every element a finite float).
+
+    Decoding keeps vectors in this form and the field turns it into a ``float64`` array on
+    first access (see :class:`_ArrayField`): a message that is only forwarded, recorded or
+    counted never pays for numpy, and re-encoding it is a pass-through.
+    """
+
+    __slots__ = ()
+
+
+class _ArrayField:
+    """Data descriptor over a ``vec`` field's slot: a :class:`WireFloats` value becomes a
+    ``float64`` array on first read and stays one (so in-place edits persist)."""
+
+    __slots__ = ("slot",)
+
+    def __init__(self, slot: Any) -> None:
+        self.slot = slot
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        value = self.slot.__get__(obj, owner)
+        if type(value) is WireFloats:
+            value = np.array(value, dtype=np.float64)
+            self.slot.__set__(obj, value)
+        return value
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        self.slot.__set__(obj, value)
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,11 +226,24 @@ def _build_codec(cls: type) -> _Codec:
            "    if type(version) is not int or version != VERSION:",
            "        bad_version(version)"]
     env["bad_version"] = _version_error(cls)
+    env["WireFloats"] = WireFloats
+    env["sqrt"] = math.sqrt
     for i, (name, spec) in enumerate(specs):
         env[f"check{i}"] = _missing_or(mtype, name, _checker(mtype, name, spec))
-        enc.append(f"    a{i} = self.{name}")
+        if spec.kind == "vec":
+            slot = cls.__dict__[name]
+            if not isinstance(slot, _ArrayField):  # install once, over the dataclass's slot
+                slot = _ArrayField(slot)
+                setattr(cls, name, slot)
+            env[f"raw{i}"] = slot.slot.__get__  # the stored value, not converted
+            enc.append(f"    a{i} = raw{i}(self)")
+        else:
+            enc.append(f"    a{i} = self.{name}")
         enc.extend(f"    {line}" for line in _encode_lines(f"a{i}", spec, env, i))
         dec.append(f"    x{i} = get({name!r}, MISSING)")
+        if spec.kind == "vec" and spec.quat and spec.length == 4:
+            dec.extend(f"    {line}" for line in _quat_fast_lines(f"x{i}", i))
+            continue
         test = _fast_test(f"x{i}", spec, env, i)
         if test is None:
             dec.append(f"    x{i} = check{i}(x{i})")
@@ -253,11 +300,28 @@ def _fast_test(var: str, spec: Spec, env: dict[str, Any], i: int) -> str | None:
     return None  # vec, strs, map: the checker itself (it has its own fast paths)
 
 
+def _quat_fast_lines(var: str, i: int) -> list[str]:
+    """One unit quaternion of four floats, inline (the commonest field on the wire)."""
+    return [f"if type({var}) is list and len({var}) == 4:",
+            f"    q0, q1, q2, q3 = {var}",
+            "    if (type(q0) is float and type(q1) is float and type(q2) is float",
+            "            and type(q3) is float",
+            "            and abs(sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3) - 1.0)",
+            f"            <= {QUAT_NORM_TOLERANCE!r}):",
+            f"        {var} = WireFloats({var})",
+            "    else:",
+            f"        {var} = check{i}({var})",
+            "else:",
+            f"    {var} = check{i}({var})"]
+
+
 def _encode_lines(var: str, spec: Spec, env: dict[str, Any], i: int) -> list[str]:
     """Statements turning attribute value ``var`` into its wire form, in place."""
     kind = spec.kind
     if kind == "vec":
-        return [f"if type({var}) is ndarray and {var}.ndim == 1 and {var}.dtype.kind == 'f':",
+        return [f"if type({var}) is WireFloats:",
+                "    pass",
+                f"elif type({var}) is ndarray and {var}.ndim == 1 and {var}.dtype.kind == 'f':",
                 f"    {var} = {var}.tolist()",
                 "else:",
                 f"    {var} = encode_vec({var})"]
@@ -342,25 +406,12 @@ def _checker(mtype: str, fname: str, spec: Spec) -> Callable[[Any], Any]:
     raise AssertionError(f"unknown spec kind {kind}")  # a programming error, not bad input
 
 
-def _vec_checker(spec: Spec, fail: Callable[[str], MessageError]) -> Callable[[Any], np.ndarray]:
+def _vec_checker(spec: Spec, fail: Callable[[str], MessageError]
+                 ) -> Callable[[Any], np.ndarray | WireFloats]:
     length, stride, lo, hi, quat = spec.length, spec.stride, spec.lo, spec.hi, spec.quat
     isfinite = math.isfinite
-    numbers = _NUMBER_TYPES
 
-    def check_vec(value: Any) -> np.ndarray:
-        # Fast path for the commonest field, one quaternion: four numbers of unit norm. A NaN
-        # or Inf fails the norm test (comparisons with NaN are false), so it falls through to
-        # the full check below, which names the precise reason.
-        if quat and length == 4 and type(value) is list and len(value) == 4:
-            w, x, y, z = value
-            if (type(w) in numbers and type(x) in numbers and type(y) in numbers
-                    and type(z) in numbers
-                    and abs(math.sqrt(w * w + x * x + y * y + z * z) - 1.0)
-                    <= QUAT_NORM_TOLERANCE):
-                return np.array(value, dtype=np.float64)
-        return check_vec_full(value)
-
-    def check_vec_full(value: Any) -> np.ndarray:
+    def check_vec(value: Any) -> np.ndarray | WireFloats:
         if type(value) is not list:
             raise fail(f"expected an array, got {type(value).__name__}")
         n = len(value)
@@ -386,6 +437,8 @@ def _vec_checker(spec: Spec, fail: Callable[[str], MessageError]) -> Callable[[A
                 if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
                     raise fail(f"quaternion norm {norm:.6f} is not 1 "
                                f"(tolerance {QUAT_NORM_TOLERANCE})")
+        if types == _FLOAT_ONLY:  # as sent: the field makes the array when it is read
+            return WireFloats(value)
         try:
             return np.array(value, dtype=np.float64)
         except OverflowError:
@@ -572,3 +625,6 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     GloveSample, HandKeypoints, ImuSample, HandTarget, ArmTarget, RobotState, FingertipForce,
     FingertipFeedback, SceneState, Metrics, ControlRequest, ControlReply,
 )
+
+for _cls in ALL_MESSAGES:  # build the codecs (and field descriptors) at import, not mid-run
+    _codec_of(_cls)

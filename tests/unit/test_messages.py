@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import msgpack
@@ -173,3 +174,30 @@ def test_key_table_finds_message_types():
     assert m.message_type_for_key("nothing/here") is None
     with pytest.raises(MessageError):
         m.decode_any(b"", "nothing/here")
+
+
+@pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_decoded_vectors_read_as_float_arrays_and_forward_unchanged(cls):
+    payload = _example(cls).stamped(7, 1_000).encode()
+    msg = cls.decode(payload)
+    assert msg.encode() == payload  # forwarded untouched: the same bytes
+    for f in dataclasses.fields(cls):
+        if f.metadata["spec"].kind == "vec":
+            value = getattr(msg, f.name)
+            assert type(value) is np.ndarray and value.dtype == np.float64, f.name
+            assert getattr(msg, f.name) is value  # converted once, then kept
+    assert msg.encode() == payload  # and read: still the same bytes
+
+
+def test_an_edit_to_a_decoded_vector_is_what_gets_sent():
+    msg = ArmTarget.decode(ArmTarget(q_rad=np.full(9, 0.5)).stamped(1).encode())
+    msg.q_rad[3] = -1.25
+    assert ArmTarget.decode(msg.encode()).q_rad[3] == -1.25
+
+
+def test_integer_elements_decode_to_float_arrays():
+    d = ArmTarget().stamped(1).to_dict()
+    d["q_rad"] = [0, 1, 0, 0, 0, 0, 0, 0, 2]  # another language may send ints
+    q = ArmTarget.decode(msgpack.packb(d)).q_rad
+    assert q.dtype == np.float64 and q.tolist() == [0.0, 1.0, 0, 0, 0, 0, 0, 0, 2.0]
+    assert type(msgpack.unpackb(ArmTarget(q_rad=q).encode())["q_rad"][1]) is float
