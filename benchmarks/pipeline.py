@@ -7,6 +7,10 @@ at 500 Hz. The end-to-end latency of an operator sample is ``applied_t_ns − sr
 it. CPU is each process's user + system time over the measurement window (from
 ``/proc/<pid>/stat``), in percent of one core.
 
+The services run under SCHED_FIFO (``realtime_priority``, as a robot's control computer
+would run them) where the OS allows it; one more 100 Hz run under the normal scheduler shows
+what that buys on a shared 2-core machine.
+
     teleop bench pipeline            # a table
     teleop bench pipeline --json     # one JSON object: e2e_p50_ms, e2e_p99_ms, ...
 """
@@ -36,11 +40,25 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / _CLK_TCK  # utime, stime (fields 14, 15)
 
 
+def realtime_allowed(priority: int) -> bool:
+    """Whether this process may use SCHED_FIFO at ``priority`` (tried, then undone)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, AttributeError, OSError):
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
+
+
 def measure(rate_hz: float, duration_s: float, warmup_timeout_s: float, rig: str,
-            log_dir: str | None = None) -> dict:
-    """Run the stack at ``rate_hz`` and measure for ``duration_s`` once targets flow."""
+            log_dir: str | None = None, realtime_priority: int = 0) -> dict:
+    """Run the stack at ``rate_hz`` and measure for ``duration_s`` once targets flow;
+    ``realtime_priority`` > 0 runs every service under SCHED_FIFO at that priority."""
     base_port = free_base_port(len(STACK_SERVICES) + 1)
     extra = {s: [] for s in STACK_SERVICES}
+    if realtime_priority:
+        for s in STACK_SERVICES:
+            extra[s] += ["--set", f"realtime_priority={realtime_priority}"]
     extra["robot_driver"] += ["--set", "auto_arm=true", "--set", 'objects=["bottle"]']
     extra["capture"] += ["--set", f"glove_rate_hz={rate_hz}", "--set", f"imu_rate_hz={rate_hz}",
                          "--set", 'device.task="grasp_bottle"', "--set", "device.hold_s=600"]
@@ -48,7 +66,9 @@ def measure(rate_hz: float, duration_s: float, warmup_timeout_s: float, rig: str
     stack = Stack(rig, base_port, extra, log_dir=log_dir)
     stack.start()
     monitor = Monitor(rig, base_port, rates=False)
-    result: dict = {"rate_hz": rate_hz}
+    result: dict = {"rate_hz": rate_hz,
+                    "scheduler": f"SCHED_FIFO {realtime_priority}" if realtime_priority
+                    else "normal"}
     try:
         deadline = time.monotonic() + warmup_timeout_s
         while len(monitor.e2e_ms) < 50:  # targets reach the driver: the loop is closed
@@ -95,11 +115,23 @@ def run(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--rates", default="100,500", help="capture rates to run [Hz]")
     p.add_argument("--rig", default=f"bench{os.getpid()}", help="rig name (default unique)")
     p.add_argument("--log-dir", help="service logs (default a temporary folder)")
+    p.add_argument("--realtime-priority", type=int, default=10, metavar="N",
+                   help="SCHED_FIFO priority of the services (default 10, where the OS allows "
+                        "it; 0: the normal scheduler only). A 100 Hz run under the normal "
+                        "scheduler is measured too, for comparison")
     args = p.parse_args(argv)
     rates = [float(r) for r in args.rates.split(",") if r]
-    runs = [measure(r, args.duration, args.warmup_timeout, f"{args.rig}r{int(r)}", args.log_dir)
-            for r in rates]
-    out: dict = {"runs": runs, "goal_e2e_p99_ms": GOAL_E2E_P99_MS}
+    priority = args.realtime_priority if realtime_allowed(max(1, args.realtime_priority)) else 0
+    runs = [measure(r, args.duration, args.warmup_timeout, f"{args.rig}r{int(r)}", args.log_dir,
+                    priority) for r in rates]
+    normal = None
+    if priority:
+        normal = measure(rates[0], args.duration, args.warmup_timeout,
+                         f"{args.rig}n{int(rates[0])}", args.log_dir, 0)
+    out: dict = {"runs": runs + ([normal] if normal else []),
+                 "goal_e2e_p99_ms": GOAL_E2E_P99_MS, "scheduler": runs[0]["scheduler"]}
+    if args.realtime_priority and not priority:
+        out["scheduler_note"] = "SCHED_FIFO refused (no CAP_SYS_NICE): normal scheduler only"
     first = runs[0]
     out.update(e2e_p50_ms=round(first["e2e_p50_ms"], 3), e2e_p99_ms=round(first["e2e_p99_ms"], 3),
                rate_hz=first["rate_hz"], cpu_percent=first["cpu_percent"])
@@ -108,6 +140,9 @@ def run(argv: Sequence[str] | None = None) -> dict:
         out[f"e2e_p50_ms_{tag}"] = round(r["e2e_p50_ms"], 3)
         out[f"e2e_p99_ms_{tag}"] = round(r["e2e_p99_ms"], 3)
         out[f"cpu_percent_{tag}"] = r["cpu_percent"]
+    if normal:
+        out["e2e_p50_ms_normal_scheduler"] = round(normal["e2e_p50_ms"], 3)
+        out["e2e_p99_ms_normal_scheduler"] = round(normal["e2e_p99_ms"], 3)
     out["meets_goal"] = bool(first["e2e_p99_ms"] <= GOAL_E2E_P99_MS)
     out["json"] = args.json
     return out
@@ -115,15 +150,19 @@ def run(argv: Sequence[str] | None = None) -> dict:
 
 def _table(out: dict) -> str:
     lines = ["pipeline: capture sample -> robot driver applying its target (e2e)",
-             f"{'rate':>7} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}"]
+             f"{'rate':>7} {'scheduler':>14} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} "
+             f"{'max ms':>8}"]
     for r in out["runs"]:
-        lines.append(f"{r['rate_hz']:>5.0f}Hz {r['samples']:>8} {r['e2e_p50_ms']:>8.2f} "
-                     f"{r['e2e_p99_ms']:>8.2f} {r['e2e_max_ms']:>8.2f}")
+        lines.append(f"{r['rate_hz']:>5.0f}Hz {r['scheduler']:>14} {r['samples']:>8} "
+                     f"{r['e2e_p50_ms']:>8.2f} {r['e2e_p99_ms']:>8.2f} {r['e2e_max_ms']:>8.2f}")
+    if "scheduler_note" in out:
+        lines.append(out["scheduler_note"])
     lines.append(f"goal p99 <= {GOAL_E2E_P99_MS} ms at 100 Hz: "
                  f"{'met' if out['meets_goal'] else 'NOT met'}")
     names = list(out["runs"][0]["cpu_percent"])
-    lines.append(f"{'cpu % of one core':<22}" + "".join(f"{int(r['rate_hz']):>8}Hz"
-                                                       for r in out["runs"]))
+    lines.append(f"{'cpu % of one core':<22}" + "".join(
+        f"{int(r['rate_hz']):>7}Hz{'*' if r['scheduler'] == 'normal' else ' '}"
+        for r in out["runs"]))
     for n in names:
         lines.append(f"  {n:<20}" + "".join(f"{r['cpu_percent'].get(n, 0.0):>10.1f}"
                                             for r in out["runs"]))

@@ -99,6 +99,10 @@ class ServiceConfig(Strict):
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
     log_level: Literal["debug", "info", "warning", "error"] = "info"
     metrics_period_s: float = Field(1.0, gt=0.0)
+    realtime_priority: int = Field(0, ge=0, le=99)
+    """SCHED_FIFO priority for the whole process (its Zenoh threads included); 0: the
+    normal scheduler. Needs CAP_SYS_NICE (root, or ``--cap-add SYS_NICE`` in Docker); without
+    it the service logs a warning and runs normally. Linux only."""
 
 
 _C = TypeVar("_C", bound=type[ServiceConfig])

@@ -90,6 +90,8 @@ def run_service(service_cls: type[Service], config: ServiceConfig,
     if stop is not None:
         stopper.event = stop
     stopper.install()
+    if config.realtime_priority:
+        use_realtime_priority(config.realtime_priority)  # before Zenoh starts its threads
     session = open_session(config.zenoh, service_cls.name)
     node = Node(session, config.rig, service_cls.name)
     service = service_cls(config, node)
@@ -120,6 +122,18 @@ def run_service(service_cls: type[Service], config: ServiceConfig,
             logging.shutdown()
             os._exit(code)  # a stuck zenoh close must not keep the process alive
     return code
+
+
+def use_realtime_priority(priority: int) -> bool:
+    """Put this process under SCHED_FIFO at ``priority`` (1-99); threads it starts later
+    inherit it. Returns False, with a warning, where the OS refuses (no CAP_SYS_NICE)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, AttributeError, OSError) as exc:
+        log.warning("realtime_priority=%d refused (%s): running under the normal scheduler; "
+                    "grant CAP_SYS_NICE or set realtime_priority=0", priority, exc)
+        return False
+    return True
 
 
 def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.Event) -> None:

@@ -330,6 +330,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", "-q", action="store_true", help="no status line")
     p.add_argument("--without", action="append", default=[], choices=STACK_SERVICES,
                    metavar="SERVICE", help="do not start SERVICE (e.g. run it yourself)")
+    p.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                   help="run every service under SCHED_FIFO priority N (1-99; needs root or "
+                        "CAP_SYS_NICE): the loop's latency tails stop depending on other load "
+                        "(default 0: the normal scheduler)")
     return p
 
 
@@ -345,6 +349,9 @@ def build_extra(args: argparse.Namespace) -> dict[str, list[str]]:
     if args.rate:
         extra["capture"] += ["--set", f"glove_rate_hz={args.rate}",
                              "--set", f"imu_rate_hz={args.rate}"]
+    if args.realtime_priority:
+        for service in STACK_SERVICES:
+            extra[service] += ["--set", f"realtime_priority={args.realtime_priority}"]
     for item in args.set:
         service, _, rest = item.partition(".")
         if service not in extra or not rest or "=" not in rest:

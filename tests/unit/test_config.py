@@ -44,6 +44,7 @@ def test_partial_zenoh_section_keeps_the_services_own_defaults():
         (['zenoh.connect=["127.0.0.1:7447"]'], "zenoh.connect"),
         (["no_such_field=1"], "no_such_field"),
         (['rig="bad rig"'], "rig"),
+        (["realtime_priority=100"], "realtime_priority"),
     ],
 )
 def test_bad_value_fails_naming_the_field(overrides, field):
@@ -81,3 +82,17 @@ def test_tls_settings_pass_through(tmp_path):
     paths = zenoh_config_dict(cfg.zenoh, "router")
     assert paths["transport/link/tls/enable_mtls"] is True
     assert paths["transport/link/tls/listen_certificate"].endswith("cert.pem")
+
+
+def test_realtime_priority_is_applied_or_refused_with_the_normal_scheduler_kept():
+    """In a child process (this one keeps its scheduler): SCHED_FIFO where the OS allows it,
+    else a False return and the normal scheduler, never an exception."""
+    import subprocess
+    import sys
+
+    code = ("import os; from common.runtime import use_realtime_priority as u; "
+            "ok = u(5); print(ok, os.sched_getscheduler(0) == os.SCHED_FIFO)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split()
+    applied, refused = out == ["True", "True"], out == ["False", "False"]
+    assert applied or refused, out
