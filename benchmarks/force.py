@@ -60,6 +60,7 @@ class ForceChain:
         driver_sets / mapper_sets: extra ``--set path=value`` for the two services.
         device_args: extra arguments for ``python -m common.sim.exoskeleton``.
         raw_echo_port: also start a raw Zenoh echo on this loopback port (benchmarks).
+        raw_echo_priority: its SCHED_FIFO priority (0: the normal scheduler).
     """
 
     def __init__(
@@ -70,6 +71,7 @@ class ForceChain:
         mapper_sets: Sequence[str] = (),
         device_args: Sequence[str] = (),
         raw_echo_port: int | None = None,
+        raw_echo_priority: int = 0,
     ) -> None:
         py = sys.executable
         self.commands: dict[str, list[str]] = {
@@ -83,7 +85,8 @@ class ForceChain:
         }
         if raw_echo_port is not None:
             self.commands["raw_echo"] = [py, "-m", "benchmarks.force", "--role", "raw-echo",
-                                         "--port", str(raw_echo_port)]
+                                         "--port", str(raw_echo_port),
+                                         "--realtime-priority", str(raw_echo_priority)]
         self._wrap = wrap
         self.log_dir = Path(log_dir)
         self.procs: dict[str, subprocess.Popen] = {}
@@ -156,9 +159,13 @@ def _sets(items: Sequence[str]) -> list[str]:
 # ----------------------------------------------------------------- raw echo (a role)
 
 
-def _raw_echo(port: int) -> int:
+def _raw_echo(port: int, realtime_priority: int = 0) -> int:
     from common.config import ZenohConfig
+    from common.runtime import use_realtime_priority
     from common.transport import open_session
+
+    if realtime_priority:  # scheduled like the services it is compared with
+        use_realtime_priority(realtime_priority)
 
     session = open_session(ZenohConfig(mode="peer", listen=[f"tcp/127.0.0.1:{port}"]), None)
     pub = session.declare_publisher(RAW_PONG_KEY)
@@ -199,6 +206,7 @@ def _measure(args: argparse.Namespace) -> dict:
     from common.config import ZenohConfig
     from common.force import ForceLawParams, inverse_force_law_n
     from common.messages import FingertipForce
+    from common.runtime import realtime_allowed, use_realtime_priority
     from common.transport import open_session
     from common.transport.local import local_mesh
 
@@ -222,9 +230,12 @@ def _measure(args: argparse.Namespace) -> dict:
 
     raw_port = args.base_port + RAW_ECHO_PORT_OFFSET
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="bench-force-"))
-    with ForceChain(lambda a: a, log_dir, driver_sets=[f"zenoh.local_base_port={args.base_port}"],
-                    mapper_sets=[f"zenoh.local_base_port={args.base_port}"],
-                    raw_echo_port=raw_port) as chain:
+    priority = args.realtime_priority if realtime_allowed(max(1, args.realtime_priority)) else 0
+    if priority:  # this process publishes like the robot driver would: same scheduling
+        use_realtime_priority(priority)
+    service_sets = [f"zenoh.local_base_port={args.base_port}", f"realtime_priority={priority}"]
+    with ForceChain(lambda a: a, log_dir, driver_sets=service_sets, mapper_sets=service_sets,
+                    raw_echo_port=raw_port, raw_echo_priority=priority) as chain:
         bus = open_bus("udp_multicast")
         _, connect = local_mesh(None, args.base_port)
         session = open_session(ZenohConfig(mode="peer", connect=[*connect,
@@ -332,6 +343,7 @@ def _measure(args: argparse.Namespace) -> dict:
         "can_frames": int(frames_seen[0]),
         "stage_p50_ms": stages,
         "goal_p99_ms": 1.0,
+        "scheduler": f"SCHED_FIFO {priority}" if priority else "normal",
         "load_avg_1min": os.getloadavg()[0],
     }
 
@@ -391,6 +403,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dump", help="save the per-sample latencies to this .npz file")
     p.add_argument("--in-place", action="store_true",
                    help="do not create a namespace: this one already routes multicast on lo")
+    p.add_argument("--realtime-priority", type=int, default=10, metavar="N",
+                   help="SCHED_FIFO priority of every process of the path, the raw echo "
+                        "included (default 10, where the OS allows it; 0: normal scheduler)")
     p.add_argument("--role", choices=("bench", "raw-echo"), default="bench",
                    help=argparse.SUPPRESS)
     p.add_argument("--port", type=int, help=argparse.SUPPRESS)
@@ -438,7 +453,8 @@ def format_table(r: dict) -> str:
         "  stage p50 [ms]: " + ", ".join(f"{k} {v:.3f}" for k, v in r["stage_p50_ms"].items()),
         f"  goal p99 <= {r['goal_p99_ms']} ms: "
         f"{'met' if r['p99_ms'] <= r['goal_p99_ms'] else 'NOT met'}"
-        f"   (1-min load average {r['load_avg_1min']:.2f})",
+        f"   (scheduler {r.get('scheduler', 'normal')}, 1-min load average "
+        f"{r['load_avg_1min']:.2f})",
     ])
 
 
@@ -446,7 +462,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
     if args.role == "raw-echo":
-        return _raw_echo(args.port)
+        return _raw_echo(args.port, args.realtime_priority)
     try:
         result = run(argv)
     except (RuntimeError, ValueError) as exc:

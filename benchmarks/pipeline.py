@@ -26,6 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from common.runtime import realtime_allowed
 from services.up import STACK_SERVICES, Monitor, Stack, free_base_port
 
 GOAL_E2E_P99_MS = 5.0  # issue 7: e2e p99 ≤ 5 ms at 100 Hz on a 2-core machine
@@ -38,16 +39,6 @@ def cpu_seconds(pid: int) -> float:
         text = f.read().decode()
     fields = text[text.rindex(")") + 2:].split()  # the name may hold spaces: skip past it
     return (int(fields[11]) + int(fields[12])) / _CLK_TCK  # utime, stime (fields 14, 15)
-
-
-def realtime_allowed(priority: int) -> bool:
-    """Whether this process may use SCHED_FIFO at ``priority`` (tried, then undone)."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, AttributeError, OSError):
-        return False
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    return True
 
 
 def measure(rate_hz: float, duration_s: float, warmup_timeout_s: float, rig: str,

@@ -136,6 +136,16 @@ def use_realtime_priority(priority: int) -> bool:
     return True
 
 
+def realtime_allowed(priority: int = 1) -> bool:
+    """Whether this process may use SCHED_FIFO at ``priority`` (tried, then undone)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, AttributeError, OSError):
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
+
+
 def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.Event) -> None:
     period_s = 1.0 / service.rate_hz if service.rate_hz else None
     metrics_period_s = config.metrics_period_s
