@@ -62,7 +62,9 @@ class Watch:
 @pytest.fixture
 def stack(tmp_path):
     rig, port = f"safe{os.getpid()}", free_base_port()
-    extra = {s: [] for s in STACK_SERVICES}
+    # every service under SCHED_FIFO where allowed: the 150 ms hold under test must not
+    # depend on what else loads this machine
+    extra = {s: ["--set", "realtime_priority=10"] for s in STACK_SERVICES}
     extra["robot_driver"] += ["--set", "auto_arm=true", "--set", 'objects=["bottle"]']
     extra["exoskeleton_driver"] += ["--set", "simulate_device=true"]
     # The simulated operator must not press "arm" again after the hold under test.

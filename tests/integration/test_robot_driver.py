@@ -59,8 +59,10 @@ class Driver:
         self.rig = rig
         port = free_port()
         endpoint = f"tcp/127.0.0.1:{port}"
+        # SCHED_FIFO where allowed (as on a robot's control computer): the watchdog timings
+        # under test must not depend on what else loads this machine
         args = ["-m", "services.cli", "run", "robot_driver", "--rig", rig, "--mode", "peer",
-                "--listen", endpoint, "--log-level", "warning"]
+                "--listen", endpoint, "--log-level", "warning", "--set", "realtime_priority=10"]
         for s in sets:
             args += ["--set", s]
         self.proc = processes.start([sys.executable, *args])
