@@ -279,17 +279,21 @@ def test_collision_constraint_gradient_matches_finite_differences(casia):
         mapper.map(kp, q)
     col, kin = mapper.collision, mapper.kin
     u = mapper._u_prev.copy()
-    col.begin_frame(kin.update(u, with_jacobian=False), np.zeros(4, dtype=bool))
+    col.evaluate(kin.update(u), kin.data.J)
+    col.begin_frame(np.zeros(4, dtype=bool))
     n = col.n_active
     assert n > 0  # the fist packs the fingers: some pairs are close
 
     def values(uu):
+        col.evaluate(kin.update(uu), kin.data.J)
         v, jq = np.zeros(n), np.zeros((n, kin.model.nv))
-        P = kin.update(uu)
-        col.constraints(P, kin.data.J, v, jq)
-        return v, jq @ kin.B
+        assert col.take_active(v, jq) == v.max()
+        assert np.array_equal(v, col.value[col.active])
+        return col.value.copy(), col.jac_q @ kin.B  # every pair, not only the active ones
 
     v0, J = values(u)
+    # value = r_a + r_b + margin - dist = margin - clearance
+    assert np.allclose(v0, casia.collision.margin_m - col.min_clearance_m(kin.update(u)))
     h = 1e-6
     for j in range(kin.nu):
         du = np.zeros(kin.nu)

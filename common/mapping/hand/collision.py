@@ -1,14 +1,15 @@
-"""Self-collision avoidance for the optimising mapper: a one-sided capsule-capsule penalty.
+"""Self-collision constraints for the optimising mapper: capsule-capsule clearances.
 
-Every pair of capsules on different digits costs ``weight * h^2`` with
-``h = max(0, r_a + r_b + margin - dist(segment_a, segment_b))``: zero while the links keep
-their clearance, growing smoothly (C1) as they close in, so SLSQP sees one smooth cost. The
-gradient over the segment end points follows from the closest points (envelope theorem: the
-closest-point parameters s, t are held), and reaches the joints through the same point-force
-path as the vector terms (``HandKinematics.force_grad_to_q``).
+Every pair of capsules on different digits (minus the pinch contact) must keep
+``dist(segment_a, segment_b) >= r_a + r_b + margin``; SLSQP gets ``r_a + r_b + margin - dist``
+as inequality constraints. The gradient follows from the closest points (envelope theorem:
+the closest-point parameters s, t are held) and the world-frame joint Jacobian, one matmul
+for all pairs.
 
-Per frame a broad phase (bounding spheres at the warm start) keeps only the pairs that can
-come near; a frame with none costs one comparison per evaluation.
+Per frame a broad phase (the exact clearance at the warm start, below ``broad_phase_m``)
+keeps the pairs that can come near as constraints; every pair is still evaluated with them
+(same cost: a handful of numpy calls either way), so the answer's check for left-out pairs
+that it runs into needs no further kinematics.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from common.mapping.hand.kinematics import PointSpec
 # Rows of M = L @ [p1, q1, p2, q2]: d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2.
 _L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.0]])
 _TINY = 1e-12
-_YZX, _ZXY = np.array([1, 2, 0]), np.array([2, 0, 1])  # (p x f) = p_yzx f_zxy - p_zxy f_yzx
+# (a x b) = a_yzx b_zxy - a_zxy b_yzx: both products in one multiply of two 6-column takes.
+_CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
 
 
 def _clip01(x: np.ndarray) -> np.ndarray:
@@ -68,7 +70,14 @@ def segment_distances(P: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 class CapsuleCollision:
-    """The collision term over a hand's capsules; points indexed into the mapper's point list."""
+    """The clearance constraints over a hand's capsules; points indexed into the mapper's
+    point list.
+
+    One ``evaluate`` per FK computes every pair's value and Jacobian at once (the pair set is
+    small: the overhead of a numpy call, not its size, is the cost); ``begin_frame`` picks the
+    frame's constraints from those values, ``active`` copies them out for SLSQP, and the
+    stored values at a solution answer the check for left-out pairs without another FK.
+    """
 
     def __init__(self, cfg: CollisionConfig, point_index: Sequence[int],
                  support_mask: np.ndarray, pinch_fingers: Sequence[str]) -> None:
@@ -91,6 +100,7 @@ class CapsuleCollision:
                     f"collision.pinch_capsules.{digit}: unknown capsule {name!r}; capsules: "
                     f"{names}")
         idx = np.asarray(point_index, dtype=int).reshape(len(caps), 2)
+        self.capsule_point_rows = idx
         self._broad_m = cfg.broad_phase_m
         pa, pb = [], []
         for i in range(len(caps)):
@@ -104,14 +114,13 @@ class CapsuleCollision:
                     pb.append(j)
         self.pair_names = [(names[i], names[j]) for i, j in zip(pa, pb, strict=True)]
         pa, pb = np.asarray(pa, dtype=int), np.asarray(pb, dtype=int)
-        self.n_pairs = len(pa)
+        n = self.n_pairs = len(pa)
         radius = np.array([c.radius_m for c in caps])
         self._safe_m = radius[pa] + radius[pb] + cfg.margin_m
         self._radius = radius
-        self._cap_a, self._cap_b = idx[:, 0], idx[:, 1]
         self._pa, self._pb = pa, pb
-        # (4, n_pairs) point rows of p1, q1, p2, q2.
-        self._ends_all = np.stack([idx[pa, 0], idx[pa, 1], idx[pb, 0], idx[pb, 1]])
+        # Point rows of p1, q1, p2, q2 of every pair, flat: one take reads all of them.
+        self._ends_flat = np.stack([idx[pa, 0], idx[pa, 1], idx[pb, 0], idx[pb, 1]]).ravel()
         # Pinch mask: S1 vector k (thumb -> finger) lets the thumb's pinch capsule touch the
         # finger's while it is projected.
         thumb = cfg.pinch_capsules.get("thumb")
@@ -124,18 +133,53 @@ class CapsuleCollision:
             for p in range(self.n_pairs):
                 if {pa[p], pb[p]} == pair:
                     self._pinch_pair[k] = p
-        self._support = np.asarray(support_mask, dtype=float)
-        self._K = self._support.shape[0]
-        self._allowed = np.ones(self.n_pairs, dtype=bool)
-        self._active_mask = np.zeros(self.n_pairs, dtype=bool)
+        # A capsule is rigid on one link: the joints that move both its ends (the mapper
+        # checks that no other joint moves either end). d dist / dq_j then is the line
+        # (u, c1 x u) through the closest points against the joint twist, on the joints of a
+        # minus those of b: +1 / -1 in this sign mask (value = -dist, so negated).
+        support = np.asarray(support_mask, dtype=float)
+        self.capsule_support = support[idx[:, 0]] * support[idx[:, 1]]
+        self._jac_sign = self.capsule_support[pb] - self.capsule_support[pa]
+        nv = support.shape[1]
+        self._allowed = np.ones(n, dtype=bool)
+        self._active_mask = np.zeros(n, dtype=bool)
+        # Every pair's value and Jacobian at the last ``evaluate`` (preallocated).
+        self.value = np.zeros(n)
+        self.jac_q = np.zeros((n, nv))
+        self._line = np.zeros((n, 6))  # (u, c1 x u) per pair
         # Active set of the current frame (set by ``begin_frame``).
         self.n_active = 0
-        self._ends = np.zeros(0, dtype=int)
-        self._safe = np.zeros(0)
+        self.active = np.zeros(0, dtype=int)
 
-    def begin_frame(self, P: np.ndarray, pinching: np.ndarray) -> int:
-        """Pick the pairs that can come near this frame: clearance below ``broad_phase_m``
-        at positions P (the warm start).
+    def evaluate(self, P: np.ndarray, J_world: np.ndarray | None = None) -> None:
+        """Every pair's constraint value ``r_a + r_b + margin - dist`` [m] at positions P
+        into ``value`` and, given the world-frame joint Jacobian of that FK (Pinocchio's
+        ``data.J``, (6, nv): rows 0-2 linear, 3-5 angular), its gradient over q into
+        ``jac_q``.
+
+        The gradient holds the closest-point parameters (envelope theorem): moving joint j
+        changes c1 - c2 by (v_j + w_j x c1) - (v_j + w_j x c2) on the joints that move one
+        capsule and not the other, so d dist / dq_j = u . v_j + (c1 x u) . w_j, signed,
+        where u = (c1 - c2) / dist (c2 x u = c1 x u: one line, one matmul for all pairs).
+        """
+        X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
+        dist, diff, s, t = segment_distances(X)
+        np.subtract(self._safe_m, dist, out=self.value)
+        if J_world is None:
+            return
+        line = self._line
+        np.divide(diff, np.maximum(dist, _TINY)[:, None], out=line[:, :3])
+        c1 = X[0] + s[:, None] * (X[1] - X[0])
+        u = line[:, :3]
+        # c1 x u, the three components at once.
+        prod = c1[:, _CROSS_A] * u[:, _CROSS_B]
+        np.subtract(prod[:, :3], prod[:, 3:], out=line[:, 3:])
+        np.dot(line, J_world, out=self.jac_q)
+        self.jac_q *= self._jac_sign
+
+    def begin_frame(self, pinching: np.ndarray) -> int:
+        """Pick this frame's constraints: the pairs whose clearance at the last ``evaluate``
+        (the warm start) is below ``broad_phase_m``.
 
         ``pinching``: per S1 vector, True where the thumb may touch that finger (the pinch).
         Returns the number of active pairs (constraints this frame).
@@ -144,73 +188,38 @@ class CapsuleCollision:
         allowed[:] = True
         pinch = self._pinch_pair[pinching]
         allowed[pinch[pinch >= 0]] = False
-        near = allowed & (self._clearance(P) < self._broad_m)
+        near = allowed & (self.value > -self._broad_m)
         self._active_mask = near
         return self._set_active(near)
 
-    def extend(self, P: np.ndarray) -> int:
-        """Activate the allowed pairs that intrude into their clearance at P (a solution) but
-        were left out (the solver moved further than the selection foresaw); returns how
-        many."""
-        new = self._allowed & ~self._active_mask & (self._clearance(P) < 0.0)
+    def take_active(self, value: np.ndarray, jac_q: np.ndarray) -> float:
+        """The active pairs' values (n_active,) [m] and Jacobians (n_active, nv) of the last
+        ``evaluate`` into ``value``, ``jac_q``; returns the largest value (> 0: a pair closer
+        than its clearance) [m], -inf with none active."""
+        if not self.n_active:
+            return -np.inf
+        np.take(self.value, self.active, out=value)
+        np.take(self.jac_q, self.active, axis=0, out=jac_q)
+        return float(value.max())
+
+    def extend(self, value: np.ndarray) -> int:
+        """Activate the allowed pairs that intrude into their clearance with the values
+        ``value`` (every pair, at a solution) but were left out (the solver moved further
+        than the selection foresaw); returns how many."""
+        new = self._allowed & ~self._active_mask & (value > 0.0)
         n_new = int(new.sum())
         if n_new:
             self._active_mask |= new
             self._set_active(self._active_mask)
         return n_new
 
-    def _clearance(self, P: np.ndarray) -> np.ndarray:
-        X = P[self._ends_all.ravel()].reshape(4, self.n_pairs, 3)
-        return segment_distances(X)[0] - self._safe_m
-
     def _set_active(self, mask: np.ndarray) -> int:
-        act = np.flatnonzero(mask)
-        self.n_active = len(act)
-        self.active = act
-        self._ends = self._ends_all[:, act].ravel()
-        self._safe = self._safe_m[act]
-        self._w4 = np.zeros((4, self.n_active))
-        self._mask_ends = self._support[self._ends]
+        self.active = np.flatnonzero(mask)
+        self.n_active = len(self.active)
         return self.n_active
 
-    def constraints(self, P: np.ndarray, J_world: np.ndarray, value: np.ndarray,
-                    jac_q: np.ndarray) -> float:
-        """SLSQP inequality constraints ``r_a + r_b + margin - dist <= 0`` of the active pairs.
-
-        Args:
-            P: point positions (K, 3) [m].
-            J_world: the world-frame joint Jacobian of that FK (6, nv): rows 0-2 linear,
-                3-5 angular (Pinocchio's ``data.J``).
-            value: out, (n_active,) [m]; jac_q: out, (n_active, nv), d value / d q.
-
-        Returns:
-            the largest value (> 0: a pair closer than its clearance) [m].
-        """
-        n = self.n_active
-        X = P[self._ends].reshape(4, n, 3)
-        dist, diff, s, t = segment_distances(X)
-        np.subtract(self._safe, dist, out=value)
-        w4 = self._w4
-        np.subtract(1.0, s, out=w4[0])
-        w4[1] = s
-        np.subtract(t, 1.0, out=w4[2])
-        np.negative(t, out=w4[3])
-        # d dist / dq with s, t held (envelope theorem): c1 - c2 = sum_k w4_k X_k, so end
-        # point k carries the "force" f_k = w4_k * unit, and (virtual work, as for the vector
-        # terms) dist_q_j = sum_k M_kj (f_k . v_j + (p_k x f_k) . w_j).
-        w4 /= np.maximum(dist, _TINY)
-        f = (w4[:, :, None] * diff[None]).reshape(4 * n, 3)
-        p = X.reshape(4 * n, 3)
-        pf = p[:, _YZX] * f[:, _ZXY]
-        pf -= p[:, _ZXY] * f[:, _YZX]
-        A = f @ J_world[:3]
-        A += pf @ J_world[3:]
-        A *= self._mask_ends
-        np.negative(A.reshape(4, n, -1).sum(axis=0), out=jac_q)
-        return float(value.max())
-
     def min_clearance_m(self, P: np.ndarray) -> np.ndarray:
-        """Signed clearance dist - r_a - r_b of every allowed pair at positions P (checks)."""
-        X = P[self._ends_all.ravel()].reshape(4, self.n_pairs, 3)
+        """Signed clearance dist - r_a - r_b of every pair at positions P (checks)."""
+        X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
         dist = segment_distances(X)[0]
         return dist - self._radius[self._pa] - self._radius[self._pb]

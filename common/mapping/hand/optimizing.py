@@ -16,6 +16,7 @@ import numpy as np
 
 from common.mapping.hand.collision import CapsuleCollision, capsule_points
 from common.mapping.hand.config import HandMappingConfig
+from common.mapping.hand.errors import MappingConfigError
 from common.mapping.hand.kinematics import HandKinematics
 from common.mapping.hand.mapper import HandMapper, MapResult, register_mode
 from common.mapping.hand.robot import JointMap, build_joint_map, build_kinematics
@@ -98,7 +99,6 @@ class OptimizingMapper(HandMapper):
         self._u_prev = kin.free_from_q(self._q_last).copy()
         self._best_u = self._u_prev.copy()
         self._best_cost = np.inf
-        self._cache_u = np.zeros(kin.nu)
         self._cache_g = np.zeros(kin.nu)
         self._cache_f = 0.0
         self._cache_valid = False
@@ -110,7 +110,7 @@ class OptimizingMapper(HandMapper):
         self._xtol_rad = s.xtol_abs_rad
         self._ftol_abs = s.ftol_abs
         self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
-        self._cache_z = np.zeros(kin.nu)
+        self._cache_zb = b""  # the bytes of the cached z: a cheaper test than array_equal
         self._gz = np.zeros(kin.nu)
         self._sw = np.zeros(3 * group.n)
         self._term_scatter = np.zeros(kin.nq)
@@ -129,6 +129,12 @@ class OptimizingMapper(HandMapper):
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
                              else np.inf)
         self._best_viol = np.inf
+        # At the best point: the positions, and every pair's clearance value if evaluated.
+        self._best_P = np.zeros((K, 3))
+        self._best_value = np.zeros(self.collision.n_pairs if self.collision else 0)
+        self._best_has_value = False
+        if self.collision is not None:
+            _check_rigid_capsules(kin, self.collision, cfg)
         self.last_cost = np.nan
         # One evaluation now, so the first frame does not pay first-call costs in its budget.
         self._set_quadratic()
@@ -144,8 +150,9 @@ class OptimizingMapper(HandMapper):
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
         """NLopt's view of the collision constraints over z = u / D (same cache)."""
-        if not (self._cache_valid and np.array_equal(z, self._cache_z)):
-            self._cache_z[:] = z
+        zb = z.tobytes()
+        if not (self._cache_valid and zb == self._cache_zb):
+            self._cache_zb = zb
             self._evaluate(z * self._D)
             np.multiply(self._cache_g, self._D, out=self._gz)
         result[:] = self._con_val
@@ -156,16 +163,21 @@ class OptimizingMapper(HandMapper):
         """NLopt's view: the cost over z = u / D, with its gradient."""
         # SLSQP's line search asks for f alone and then for f and grad at the same point:
         # compute both every time and answer the repeat from the cache.
-        if not (self._cache_valid and np.array_equal(z, self._cache_z)):
-            self._cache_z[:] = z
+        zb = z.tobytes()
+        if not (self._cache_valid and zb == self._cache_zb):
+            self._cache_zb = zb
             self._evaluate(z * self._D)
             np.multiply(self._cache_g, self._D, out=self._gz)
         if grad.size > 0:
             grad[:] = self._gz
         return self._cache_f
 
-    def _evaluate(self, u: np.ndarray) -> float:
-        """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g``.
+    def _evaluate(self, u: np.ndarray, select_pairs: bool = False) -> float:
+        """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g`` and the active
+        clearance constraints' values and Jacobians in ``_con_val``, ``_con_jac_u``.
+
+        ``select_pairs`` (a frame's first evaluation, at the warm start): every pair's
+        clearance is computed from this FK and the frame's constraints are picked from it.
 
         The vector terms sum_i w_i |A_i P - t_i|^2 are the quadratic form
         0.5 P^T Q P - P^T b + c0 of the point positions P (Q, b, c0 set once a frame by
@@ -194,17 +206,29 @@ class OptimizingMapper(HandMapper):
         np.dot(gq, kin.B, out=g)
         g += (2.0 * self._w3) * BtB_du
         viol = 0.0
-        if self._n_con:
-            viol = self.collision.constraints(P, kin.data.J, self._con_val, self._con_jac_q)
-            np.dot(self._con_jac_q, kin.B, out=self._con_jac_u)
+        col = self.collision
+        evaluated = col is not None and (select_pairs or self._n_con > 0)
+        if evaluated:
+            col.evaluate(P, kin.data.J)
+            if select_pairs:
+                # Thumb-finger contact is allowed where the human's tips are within S1's enter
+                # distance (not in the hysteresis band above it): that contact is the pinch.
+                t = self.targets
+                n = col.begin_frame((t.human_dist_m < t.enter_m)[self._s1_mask])
+                if n != self._n_con:
+                    self._install_constraints(n)
+            if self._n_con:
+                viol = col.take_active(self._con_val, self._con_jac_q)
+                np.dot(self._con_jac_q, kin.B, out=self._con_jac_u)
         # The best point: feasible (within the constraint tolerance) first, then cheapest.
-        if viol <= self._con_tol:
-            if self._best_viol > self._con_tol or cost < self._best_cost:
-                self._best_cost, self._best_viol = cost, viol
-                self._best_u[:] = u
-        elif viol < self._best_viol:
+        if (self._best_viol > self._con_tol or cost < self._best_cost) if viol <= self._con_tol \
+                else viol < self._best_viol:
             self._best_cost, self._best_viol = cost, viol
             self._best_u[:] = u
+            np.copyto(self._best_P, P)
+            if evaluated:
+                np.copyto(self._best_value, col.value)
+            self._best_has_value = evaluated
         self._cache_f = cost
         self._cache_valid = True
         return cost
@@ -233,19 +257,6 @@ class OptimizingMapper(HandMapper):
         return H
 
     # ------------------------------------------------------------------ solve
-    def _set_constraints(self, u0: np.ndarray) -> None:
-        """This frame's collision constraints: the capsule pairs near at the warm start."""
-        n = 0
-        if self.collision is not None:
-            P0 = self.kin.update(u0, with_jacobian=False)
-            # Thumb-finger contact is allowed where the human's tips are within S1's enter
-            # distance (not in the hysteresis band above it): that contact is the pinch.
-            t = self.targets
-            n = self.collision.begin_frame(P0, (t.human_dist_m < t.enter_m)[self._s1_mask])
-        if n == self._n_con:
-            return  # same count: the installed constraint reads the new pairs' values
-        self._install_constraints(n)
-
     def _install_constraints(self, n: int) -> None:
         self._opt.remove_inequality_constraints()
         self._n_con = n
@@ -260,7 +271,7 @@ class OptimizingMapper(HandMapper):
         opt = self._opt
         D = self._D
         z0 = u0 / D
-        self._cache_z[:] = z0
+        self._cache_zb = z0.tobytes()
         np.multiply(self._cache_g, D, out=self._gz)
         try:
             opt.optimize(z0)
@@ -313,8 +324,8 @@ class OptimizingMapper(HandMapper):
         kin = self.kin
         u0 = kin.clamp_free(self._u_prev)
         self._best_cost, self._best_viol = np.inf, np.inf
-        self._set_constraints(u0)
-        self._evaluate(u0)  # SLSQP's first point; also where the preconditioner is taken
+        # SLSQP's first point; also where the preconditioner and the frame's pairs are taken.
+        self._evaluate(u0, select_pairs=True)
         # The stopping test with the last frame's D: a held pose needs nothing more.
         skip = self._skip_converged(u0)
         if self._precondition and not skip:
@@ -341,9 +352,13 @@ class OptimizingMapper(HandMapper):
         if self.collision is not None and code != nlopt.FAILURE and np.isfinite(self._best_cost):
             # Pairs the selection left out but the solution runs into: constrain them too and
             # continue from there (rare: the selection keeps pairs within broad_phase_m).
+            col = self.collision
             for attempt in range(self._max_resolves + 1):
                 u1 = self._best_u.copy()
-                added = self.collision.extend(kin.update(u1, with_jacobian=False))
+                if not self._best_has_value:  # no constraint this frame: no pair evaluated
+                    col.evaluate(self._best_P)
+                    np.copyto(self._best_value, col.value)
+                added = col.extend(self._best_value)
                 if not added:
                     break
                 if attempt == self._max_resolves:
@@ -395,3 +410,20 @@ class DirectCartesianMapper(OptimizingMapper):
     sets = (W,)
     use_joint_term = False
     use_collision = False
+
+
+def _check_rigid_capsules(kin: HandKinematics, col: CapsuleCollision,
+                          cfg: HandMappingConfig) -> None:
+    """Each capsule must sit on one link: no joint outside the ones moving both its ends
+    may move either end (e.g. a capsule from a joint's axis to its child link would).
+    ``CapsuleCollision.evaluate``'s gradient relies on it; checked at a random q."""
+    rng = np.random.default_rng(0)
+    kin.update(rng.uniform(kin.u_lower_rad, kin.u_upper_rad))
+    Jp = kin.point_jacobians()  # (K, 3, nv)
+    rows = col.capsule_point_rows
+    moved = np.abs(Jp[rows] * (1.0 - col.capsule_support)[:, None, None, :]).max(axis=(1, 2, 3))
+    bad = [c.name for c, m in zip(cfg.collision.capsules, moved, strict=True) if m > 1e-9]
+    if bad:
+        raise MappingConfigError(
+            f"collision.capsules {bad}: the two ends are not on one rigid link (a joint moves "
+            "one end but not the other); split the capsule at that joint")
