@@ -53,12 +53,9 @@ def test_simulated_operator_grasps_and_lifts_the_bottle(tmp_path):
     assert set(result) >= {"task", "success", "lift_height_m", "hold_s", "e2e_latency_p99_ms"}
     assert result["task"] == "grasp_bottle"
     assert result["e2e_latency_p99_ms"] is not None and result["e2e_latency_p99_ms"] > 0.0
-    if not result["success"]:
-        # Known gap (issue 7 stays open): the simulated operator closes on the bottle but does
-        # not yet lift it 5 cm for 5 s through the whole loop. Everything above (the stack
-        # runs, calibrates, engages, reports) must still hold; success makes this a pass.
-        pytest.xfail(f"grasp_bottle through the loop did not meet the criterion: {result}")
+    assert result["success"], f"grasp_bottle through the loop did not meet the criterion: {result}"
     assert result["lift_height_m"] >= 0.05 and result["hold_s"] >= 5.0
+    assert result["error"] is None
     assert proc.returncode == 0
 
 
