@@ -101,8 +101,9 @@ class ServiceConfig(Strict):
     metrics_period_s: float = Field(1.0, gt=0.0)
     realtime_priority: int = Field(0, ge=0, le=99)
     """SCHED_FIFO priority for the whole process (its Zenoh threads included); 0: the
-    normal scheduler. Needs CAP_SYS_NICE (root, or ``--cap-add SYS_NICE`` in Docker); without
-    it the service logs a warning and runs normally. Linux only."""
+    normal scheduler. Needs CAP_SYS_NICE (root), and in a container also a real-time CPU
+    budget (``docker run --cpu-rt-runtime``); refused, the service logs a warning and runs
+    normally. Linux only."""
 
 
 _C = TypeVar("_C", bound=type[ServiceConfig])
