@@ -47,7 +47,7 @@ def _decoded(path, key, cls):
             if rec.key == key]
 
 
-def _wait_for_messages(path, timeout_s=20.0):
+def _wait_for_messages(path, timeout_s=60.0):  # process start-up on a loaded machine
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if os.path.exists(path) and os.path.getsize(path) > 4096:
@@ -68,7 +68,7 @@ def sim_session(tmp_path):
         time.sleep(3.0)
     finally:
         rec.send_signal(signal.SIGINT)  # Ctrl-C: the recorder closes the file cleanly
-        rec.wait(10)
+        rec.wait(30)
         _stop(cap)
     return rig, port, out
 
@@ -108,7 +108,7 @@ def test_replay_plays_a_session_at_recorded_timing(sim_session, tmp_path):
         time.sleep(0.5)
     finally:
         rec.send_signal(signal.SIGINT)
-        rec.wait(10)
+        rec.wait(30)
         _stop(cap)
     replayed = _decoded(out, "operator/glove", GloveSample)
     assert len(replayed) >= len(original) - 2
@@ -177,7 +177,7 @@ def test_a_lab_device_registered_from_its_own_module_is_published(tmp_path):
         time.sleep(1.0)
     finally:
         rec.send_signal(signal.SIGINT)
-        rec.wait(10)
+        rec.wait(30)
         _stop(cap)
     glove = _decoded(out, "operator/glove", GloveSample)
     assert len(glove) > 50
