@@ -260,7 +260,7 @@ def test_segment_distance_matches_a_brute_force_search():
     X[:, :10, :] = X[:, :1, :]  # and a few parallel / degenerate segments
     X[3, 5] = X[2, 5]
     X[1, 6] = X[0, 6] + 1e-3 * (X[3, 6] - X[2, 6])
-    dist, diff, s, t = segment_distances(X.copy())
+    dist, diff, s, t, c1 = segment_distances(X.copy())
     grid = np.linspace(0.0, 1.0, 801)
     for i in range(X.shape[1]):
         p1, q1, p2, q2 = X[:, i]
@@ -268,8 +268,9 @@ def test_segment_distance_matches_a_brute_force_search():
         b = p2 + grid[:, None] * (q2 - p2)
         brute = np.min(np.linalg.norm(a[:, None] - b[None], axis=-1))
         assert brute - 2e-3 <= dist[i] <= brute + 1e-12
-        c1, c2 = p1 + s[i] * (q1 - p1), p2 + t[i] * (q2 - p2)
-        assert np.allclose(c1 - c2, diff[i]) and 0.0 <= s[i] <= 1.0 and 0.0 <= t[i] <= 1.0
+        a1, a2 = p1 + s[i] * (q1 - p1), p2 + t[i] * (q2 - p2)
+        assert np.allclose(a1 - a2, diff[i]) and np.allclose(a1, c1[i])
+        assert 0.0 <= s[i] <= 1.0 and 0.0 <= t[i] <= 1.0
 
 
 def test_collision_constraint_gradient_matches_finite_differences(casia):

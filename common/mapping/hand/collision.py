@@ -29,10 +29,11 @@ _TINY = 1e-12
 _CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
 
 
-def _clip01(x: np.ndarray) -> np.ndarray:
-    """x clipped to [0, 1] in place (two ufunc calls; np.clip's wrapper costs more)."""
-    np.maximum(x, 0.0, out=x)
-    return np.minimum(x, 1.0, out=x)
+# The clip ufunc itself: np.clip's Python wrapper costs more than the clipping.
+try:
+    from numpy._core.umath import clip as _clip  # numpy >= 2
+except ImportError:  # numpy 1.26
+    from numpy.core.umath import clip as _clip
 
 
 def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
@@ -47,26 +48,34 @@ def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
 def segment_distances(P: np.ndarray) -> tuple[np.ndarray, ...]:
     """Closest points of segment pairs; ``P`` is (4, n, 3) = p1, q1, p2, q2 [m].
 
-    Returns (dist, diff, s, t): the distance (n,), c1 - c2 (n, 3), and the parameters of the
-    closest points c1 = p1 + s (q1 - p1), c2 = p2 + t (q2 - p2). Two alternating clamped
-    minimisations after the unconstrained solution (Ericson's algorithm plus one refinement
-    of t), every pair at once.
+    Returns (dist, diff, s, t, c1): the distance (n,), c1 - c2 (n, 3), the parameters of the
+    closest points c1 = p1 + s (q1 - p1), c2 = p2 + t (q2 - p2), and c1 (n, 3). Ericson's
+    algorithm, every
+    pair at once: s of the unconstrained solution, clamped; t best for it, clamped; s best
+    for that t, clamped (exact for convex segments; a parallel pair takes s = 0 first).
     """
     M = (_L @ P.reshape(4, -1)).reshape(3, -1, 3)  # d1, d2, r
     G = np.einsum("ank,bnk->abn", M, M)
     a, b, c, e, f = G[0, 0], G[0, 1], G[0, 2], G[1, 1], G[1, 2]
-    np.maximum(a, _TINY, out=a)
-    np.maximum(e, _TINY, out=e)
+    inv_a = 1.0 / np.maximum(a, _TINY)
+    inv_e = 1.0 / np.maximum(e, _TINY)
     s = b * f
     s -= c * e
     s /= np.maximum(a * e - b * b, _TINY)
-    _clip01(s)
-    t = _clip01((b * s + f) / e)
-    s = _clip01((b * t - c) / a)
-    t = _clip01((b * s + f) / e)
-    diff = M[2] + s[:, None] * M[0] - t[:, None] * M[1]
+    _clip(s, 0.0, 1.0, out=s)
+    t = b * s
+    t += f
+    t *= inv_e
+    _clip(t, 0.0, 1.0, out=t)
+    np.multiply(b, t, out=s)
+    s -= c
+    s *= inv_a
+    _clip(s, 0.0, 1.0, out=s)
+    c1 = P[0] + s[:, None] * M[0]
+    diff = c1 - P[2]
+    diff -= t[:, None] * M[1]
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    return dist, diff, s, t
+    return dist, diff, s, t, c1
 
 
 class CapsuleCollision:
@@ -163,17 +172,16 @@ class CapsuleCollision:
         where u = (c1 - c2) / dist (c2 x u = c1 x u: one line, one matmul for all pairs).
         """
         X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
-        dist, diff, s, t = segment_distances(X)
+        dist, diff, _, _, c1 = segment_distances(X)
         np.subtract(self._safe_m, dist, out=self.value)
         if J_world is None:
             return
+        # line = (diff, c1 x diff) / dist: the three cross components in one multiply.
         line = self._line
-        np.divide(diff, np.maximum(dist, _TINY)[:, None], out=line[:, :3])
-        c1 = X[0] + s[:, None] * (X[1] - X[0])
-        u = line[:, :3]
-        # c1 x u, the three components at once.
-        prod = c1[:, _CROSS_A] * u[:, _CROSS_B]
+        line[:, :3] = diff
+        prod = c1[:, _CROSS_A] * diff[:, _CROSS_B]
         np.subtract(prod[:, :3], prod[:, 3:], out=line[:, 3:])
+        line /= np.maximum(dist, _TINY)[:, None]
         np.dot(line, J_world, out=self.jac_q)
         self.jac_q *= self._jac_sign
 

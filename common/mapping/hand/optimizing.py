@@ -98,6 +98,8 @@ class OptimizingMapper(HandMapper):
         # Preallocated per-frame state.
         self._u_prev = kin.free_from_q(self._q_last).copy()
         self._best_u = self._u_prev.copy()
+        self._u_step = np.zeros(kin.nu)  # the last frame's answer minus the one before [rad]
+        self._predict = cfg.solver.warm_start_extrapolation
         self._best_cost = np.inf
         self._cache_g = np.zeros(kin.nu)
         self._cache_f = 0.0
@@ -110,6 +112,7 @@ class OptimizingMapper(HandMapper):
         self._xtol_rad = s.xtol_abs_rad
         self._ftol_abs = s.ftol_abs
         self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
+        self._bounds_D: np.ndarray | None = None  # the D NLopt's bounds were set for
         self._cache_zb = b""  # the bytes of the cached z: a cheaper test than array_equal
         self._gz = np.zeros(kin.nu)
         self._sw = np.zeros(3 * group.n)
@@ -126,6 +129,8 @@ class OptimizingMapper(HandMapper):
         self._con_tol = 1e-4  # [m]: SLSQP's tolerance on the clearance constraints
         self._last_feasible = False  # the last answer met every clearance
         self._max_resolves = 3  # SLSQP re-runs a frame with newly met pairs as constraints
+        self._max_evals = s.max_evals
+        self._min_resolve_evals = 3
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
                              else np.inf)
         self._best_viol = np.inf
@@ -146,6 +151,7 @@ class OptimizingMapper(HandMapper):
         self.targets.reset()
         self._since_D = self._refresh_D
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
+        self._u_step[:] = 0.0
 
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
@@ -302,17 +308,23 @@ class OptimizingMapper(HandMapper):
         kin = self.kin
         g[(u0 <= kin.u_lower_rad) & (g > 0.0)] = 0.0  # pushing into a limit it sits on
         g[(u0 >= kin.u_upper_rad) & (g < 0.0)] = 0.0
-        if self._n_con:
-            val = self._con_val
-            if float(val.max()) > self._con_tol:
-                return False
-            binding = val > -self._con_tol
-            if binding.any():
-                A = self._con_jac_u[binding] * self._D  # (m, nu) in z
-                lam = np.linalg.lstsq(A.T, -g, rcond=None)[0]
-                if float(lam.min()) < -1e-9:
-                    return False  # the cost pulls away from a constraint: not a minimum
-                g = g + A.T @ lam
+        if self._n_con and float(self._con_val.max()) > self._con_tol:
+            return False
+        if 0.5 * float(g @ g) < self._ftol_abs:
+            return True  # converged without any constraint's help (multipliers 0)
+        if not self._n_con:
+            return False
+        binding = self._con_val > -self._con_tol
+        if not binding.any():
+            return False
+        A = self._con_jac_u[binding] * self._D  # (m, nu) in z
+        try:  # least-squares multipliers from the normal equations (cheaper than lstsq)
+            lam = np.linalg.solve(A @ A.T, -(A @ g))
+        except np.linalg.LinAlgError:  # dependent normals
+            lam = np.linalg.lstsq(A.T, -g, rcond=None)[0]
+        if float(lam.min()) < -1e-9:
+            return False  # the cost pulls away from a constraint: not a minimum
+        g += A.T @ lam
         return 0.5 * float(g @ g) < self._ftol_abs
 
     def _map(self, keypoints_m: np.ndarray, human_q_rad: np.ndarray) -> MapResult:
@@ -322,7 +334,10 @@ class OptimizingMapper(HandMapper):
             self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
         self._set_quadratic()
         kin = self.kin
-        u0 = kin.clamp_free(self._u_prev)
+        # Warm start: the last answer, moved on by its last step (the human moves smoothly
+        # at the frame rate, so the next optimum lies about that far along): fewer SLSQP
+        # iterations in a motion, and a held pose's answer is still the stopping test's.
+        u0 = kin.clamp_free(self._u_prev + self._predict * self._u_step)
         self._best_cost, self._best_viol = np.inf, np.inf
         # SLSQP's first point; also where the preconditioner and the frame's pairs are taken.
         self._evaluate(u0, select_pairs=True)
@@ -338,15 +353,19 @@ class OptimizingMapper(HandMapper):
                 self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
                 self._proj_at_D[:] = proj
                 self._since_D = 0
+                self._bounds_D = None
         if skip:
             self.last_cost = self._best_cost
+            np.subtract(u0, self._u_prev, out=self._u_step)
             self._u_prev = u0.copy()
             return MapResult(kin.expand(u0).copy(), True, time.perf_counter() - t0, 1)
         opt = self._opt
         D = self._D
-        opt.set_lower_bounds(kin.u_lower_rad / D)
-        opt.set_upper_bounds(kin.u_upper_rad / D)
-        opt.set_xtol_abs(self._xtol_rad / D)
+        if self._bounds_D is not D:  # NLopt keeps them: set again only for a new D
+            opt.set_lower_bounds(kin.u_lower_rad / D)
+            opt.set_upper_bounds(kin.u_upper_rad / D)
+            opt.set_xtol_abs(self._xtol_rad / D)
+            self._bounds_D = D
         code, n_evals = self._run_slsqp(u0)
         feasible = True
         if self.collision is not None and code != nlopt.FAILURE and np.isfinite(self._best_cost):
@@ -369,13 +388,18 @@ class OptimizingMapper(HandMapper):
                 self._install_constraints(self.collision.n_active)
                 self._best_cost, self._best_viol = np.inf, np.inf
                 self._evaluate(u1)
+                # The frame's evaluation budget is shared with the re-runs (at least a few
+                # SLSQP steps each): the tail stays bounded by max_evals, not 4x it.
+                self._opt.set_maxeval(max(self._min_resolve_evals, self._max_evals - n_evals))
                 code, more = self._run_slsqp(u1)
+                self._opt.set_maxeval(self._max_evals)
                 n_evals += more + 1
         u = self._best_u
         if code == nlopt.FAILURE or not np.isfinite(self._best_cost) or not np.all(
             np.isfinite(u)
         ):
             self.counters.solver_failures += 1
+            self._u_step[:] = 0.0
             return MapResult(self._q_last.copy(), False, time.perf_counter() - t0, n_evals)
         feasible = feasible and self._best_viol <= self._hold_viol_m
         if not feasible and self._last_feasible:
@@ -385,10 +409,13 @@ class OptimizingMapper(HandMapper):
             self.counters.extra["infeasible_holds"] = (
                 self.counters.extra.get("infeasible_holds", 0) + 1)
             self._last_feasible = False  # next frame: take the best point rather than stall
+            self._u_step[:] = 0.0
             return MapResult(self._q_last.copy(), True, time.perf_counter() - t0, n_evals)
         self._last_feasible = feasible
         self.last_cost = self._best_cost
-        self._u_prev = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
+        u = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
+        np.subtract(u, self._u_prev, out=self._u_step)
+        self._u_prev = u
         q = self.kin.expand(self._u_prev).copy()
         return MapResult(q, True, time.perf_counter() - t0, n_evals)
 
