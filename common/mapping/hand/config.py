@@ -185,6 +185,11 @@ class CollisionConfig(_Strict):
     margin_m: float = Field(0.002, ge=0)  # clearance kept beyond touching
     # Pairs with more clearance than this at a frame's warm start are not constrained in it.
     broad_phase_m: float = Field(0.008, gt=0)
+    # > 0: within a frame SLSQP sees the clearances linearised at the last exact point (one
+    # exact evaluation a run instead of one per step); an answer whose exact clearance is
+    # worse than the linearised one by more than this is re-solved from there. 0: exact at
+    # every evaluation.
+    relinearize_m: float = Field(0.0001, ge=0)
     # digit -> its capsule that makes the pinch contact (thumb: the one with the pad).
     pinch_capsules: dict[str, str] = Field(default_factory=dict)
     capsules: list[CapsuleConfig] = Field(default_factory=list)

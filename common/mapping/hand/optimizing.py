@@ -130,6 +130,12 @@ class OptimizingMapper(HandMapper):
         self._last_feasible = False  # the last answer met every clearance
         self._max_resolves = 3  # SLSQP re-runs a frame with newly met pairs as constraints
         self._max_evals = s.max_evals
+        # Linearised clearances between exact points (see _evaluate); an answer whose exact
+        # clearance misses the linearised one by more than this is re-solved from there.
+        self._relin_m = cfg.collision.relinearize_m if cfg.collision is not None else 0.0
+        self._linearize = self._relin_m > 0.0
+        self._lin_u = np.zeros(kin.nu)
+        self._lin_du = np.zeros(kin.nu)
         self._min_resolve_evals = 3
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
                              else np.inf)
@@ -178,12 +184,15 @@ class OptimizingMapper(HandMapper):
             grad[:] = self._gz
         return self._cache_f
 
-    def _evaluate(self, u: np.ndarray, select_pairs: bool = False) -> float:
+    def _evaluate(self, u: np.ndarray, select_pairs: bool = False, exact: bool = False) -> float:
         """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g`` and the active
         clearance constraints' values and Jacobians in ``_con_val``, ``_con_jac_u``.
 
         ``select_pairs`` (a frame's first evaluation, at the warm start): every pair's
         clearance is computed from this FK and the frame's constraints are picked from it.
+        The clearances are exact there and with ``exact``; otherwise (``relinearize_m`` > 0)
+        SLSQP gets them linearised at the last exact point, which its QP does anyway, and
+        the answer is checked exactly after the run.
 
         The vector terms sum_i w_i |A_i P - t_i|^2 are the quadratic form
         0.5 P^T Q P - P^T b + c0 of the point positions P (Q, b, c0 set once a frame by
@@ -213,7 +222,13 @@ class OptimizingMapper(HandMapper):
         g += (2.0 * self._w3) * BtB_du
         viol = 0.0
         col = self.collision
-        evaluated = col is not None and (select_pairs or self._n_con > 0)
+        exact = exact or select_pairs or not self._linearize
+        evaluated = col is not None and (select_pairs or (exact and self._n_con > 0))
+        if not evaluated and self._n_con:
+            np.subtract(u, self._lin_u, out=self._lin_du)
+            np.dot(self._con_jac_u, self._lin_du, out=self._con_val)
+            self._con_val += self._lin_val
+            viol = float(self._con_val.max())
         if evaluated:
             col.evaluate(P, kin.data.J)
             if select_pairs:
@@ -226,6 +241,8 @@ class OptimizingMapper(HandMapper):
             if self._n_con:
                 viol = col.take_active(self._con_val, self._con_jac_q)
                 np.dot(self._con_jac_q, kin.B, out=self._con_jac_u)
+                self._lin_u[:] = u
+                np.copyto(self._lin_val, self._con_val)
         # The best point: feasible (within the constraint tolerance) first, then cheapest.
         if (self._best_viol > self._con_tol or cost < self._best_cost) if viol <= self._con_tol \
                 else viol < self._best_viol:
@@ -269,6 +286,7 @@ class OptimizingMapper(HandMapper):
         self._con_val = np.zeros(n)
         self._con_jac_q = np.zeros((n, self.kin.model.nv))
         self._con_jac_u = np.zeros((n, self.kin.nu))
+        self._lin_val = np.zeros(n)
         if n:
             self._opt.add_inequality_mconstraint(self._constraint, [self._con_tol] * n)
 
@@ -378,16 +396,24 @@ class OptimizingMapper(HandMapper):
                     col.evaluate(self._best_P)
                     np.copyto(self._best_value, col.value)
                 added = col.extend(self._best_value)
-                if not added:
+                # The exact clearances of the constrained pairs at the answer: the linearised
+                # ones SLSQP met can be off by the curvature over the step.
+                exact_viol = (float(self._best_value[col.active].max()) if col.n_active
+                              else -np.inf)
+                drift = exact_viol > max(self._best_viol, 0.0) + self._relin_m
+                if not added and not drift:
+                    self._best_viol = exact_viol
                     break
                 if attempt == self._max_resolves:
                     feasible = False
+                    self._best_viol = exact_viol
                     break
-                self.counters.extra["collision_resolves"] = (
-                    self.counters.extra.get("collision_resolves", 0) + 1)
-                self._install_constraints(self.collision.n_active)
+                key = "collision_resolves" if added else "collision_relinearizations"
+                self.counters.extra[key] = self.counters.extra.get(key, 0) + 1
+                if added:
+                    self._install_constraints(self.collision.n_active)
                 self._best_cost, self._best_viol = np.inf, np.inf
-                self._evaluate(u1)
+                self._evaluate(u1, exact=True)
                 # The frame's evaluation budget is shared with the re-runs (at least a few
                 # SLSQP steps each): the tail stays bounded by max_evals, not 4x it.
                 self._opt.set_maxeval(max(self._min_resolve_evals, self._max_evals - n_evals))
