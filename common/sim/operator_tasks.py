@@ -485,10 +485,15 @@ def calibration_steps(params: OperatorParams, hand: HandModel,
                       plan: TargetFn | None = None) -> list[Step]:
     """The operator's calibration routine, then the working posture and clutch engage.
 
-    IMU calibration pose (arm hanging, palm toward the body), then the glove's flat-hand and
-    fist poses, each held for ``calibration_hold_s`` with the calibrate call half-way
-    through, so the mapper averages readings taken in the pose. ``plan`` is the task's first
-    robot-hand goal, which the operator prepares its posture for (:class:`MatchRobot`).
+    IMU calibration pose (arm hanging, palm toward the body), then the glove's fist and
+    flat-hand poses, each held for ``calibration_hold_s`` with the calibrate call half-way
+    through, so the mapper averages readings taken in the pose. The flat hand comes last:
+    the hand mapper maps from the second calibration on, and a fist as its first frame
+    (thumb folded under the fingers) sometimes left the robot thumb folded into the palm at
+    its joint limits for the rest of the run when the mapper's solves were cut short by its
+    time budget on a loaded machine — the thumb then knocked the bottle over on the reach.
+    ``plan`` is the task's first robot-hand goal, which the operator prepares its posture
+    for (:class:`MatchRobot`).
     """
     hold = params.calibration_hold_s
     q7_zero = np.zeros(7)
@@ -496,10 +501,10 @@ def calibration_steps(params: OperatorParams, hand: HandModel,
     return [
         Posture("imu_calibration", q7_zero, open_hand, 0.3, hold,
                 Event("calibrate", {"what": "imu"}), 0.5 * hold),
-        Posture("glove_flat", q7_zero, hand.pose("flat"), 0.5, hold,
-                Event("calibrate", {"what": "glove", "pose": "flat"}), 0.5 * hold),
         Posture("glove_fist", q7_zero, hand.pose("fist"), 0.7, hold,
                 Event("calibrate", {"what": "glove", "pose": "fist"}), 0.5 * hold),
+        Posture("glove_flat", q7_zero, hand.pose("flat"), 0.7, hold,
+                Event("calibrate", {"what": "glove", "pose": "flat"}), 0.5 * hold),
         Posture("ready", READY_POSE_RAD, open_hand, 2.0, 0.3),
         WaitFor("wait_robot", _robot_running, timeout_s=params.robot_wait_s),
         MatchRobot(plan=plan),

@@ -229,7 +229,7 @@ def test_calibration_pose_is_held_until_the_mapper_confirms_and_asked_again():
             break
     assert len(asked) == 3
     assert asked[1] - asked[0] == pytest.approx(2.0, abs=0.05)  # asked again after 2 s
-    assert op.phase == "glove_flat" and t == pytest.approx(asked[2], abs=0.05)
+    assert op.phase == "glove_fist" and t == pytest.approx(asked[2], abs=0.05)
 
 
 def test_every_named_task_builds():
