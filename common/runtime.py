@@ -110,6 +110,7 @@ def run_service(service_cls: type[Service], config: ServiceConfig,
         code = 1
     finally:
         deadline = time.monotonic() + SHUTDOWN_BUDGET_S
+        node.close_inputs()  # no handler may run into a torn-down backend or solver
         try:
             with node.lock:
                 service.teardown()

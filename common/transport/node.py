@@ -97,6 +97,21 @@ class Node:
         self._metrics_pub.put(Metrics(service=self.service, counters=counters,
                                       latency_ms=latency, values=values))
 
+    def close_inputs(self) -> None:
+        """Undeclare the subscribers and control queryables, keep the publishers: after this
+        no handler starts, so a service can tear down what handlers use and still publish a
+        last message. Call it without holding :attr:`lock` (a running handler may need it)."""
+        keep = []
+        for item in reversed(self._declared):
+            if isinstance(item, Publisher):
+                keep.append(item)
+                continue
+            try:
+                item.undeclare()
+            except Exception:
+                log.debug("undeclare raised", exc_info=True)
+        self._declared = keep[::-1]
+
     def close(self) -> None:
         """Undeclare everything (the session itself is closed by the runtime)."""
         for item in reversed(self._declared):
