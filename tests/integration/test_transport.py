@@ -160,3 +160,32 @@ def test_teleop_echo_prints_decoded_messages(processes, rig, router):
         session.close()
 
 
+
+
+def test_after_close_inputs_no_handler_runs_and_publishers_still_send(router, rig):
+    """What the runtime does before a service's teardown."""
+    session, watcher = _client(router), _client(router)
+    try:
+        node = Node(session, rig, "closing")
+        seen: list[int] = []
+        node.subscriber("operator/imu", ImuSample, lambda m: seen.append(m.seq))
+        out = node.publisher("robot/state_probe", ImuSample)
+        sent_after: list[int] = []
+        watcher.declare_subscriber(f"teleop/{rig}/robot/state_probe",
+                                   lambda s: sent_after.append(1))
+        feeder = watcher.declare_publisher(f"teleop/{rig}/operator/imu")
+        payload = ImuSample().stamped(1).encode()
+        wait_for(lambda: feeder.put(payload) or seen, 10.0, what="the subscriber")
+        node.close_inputs()
+        time.sleep(0.2)  # anything in flight lands
+        n_before = len(seen)
+        for _ in range(20):
+            feeder.put(payload)
+            time.sleep(0.01)
+        time.sleep(0.3)
+        assert len(seen) == n_before  # no handler after close_inputs
+        wait_for(lambda: out.put(ImuSample()) or sent_after, 10.0, what="a publish after it")
+        node.close()
+    finally:
+        session.close()
+        watcher.close()
