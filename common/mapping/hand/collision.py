@@ -21,6 +21,7 @@ import numpy as np
 from common.mapping.hand.config import CollisionConfig
 from common.mapping.hand.errors import MappingConfigError
 from common.mapping.hand.kinematics import PointSpec
+from common.mapping.hand.kinematics import clip_ufunc as _clip
 
 # Rows of M = L @ [p1, q1, p2, q2]: d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2.
 _L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.0]])
@@ -29,11 +30,6 @@ _TINY = 1e-12
 _CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
 
 
-# The clip ufunc itself: np.clip's Python wrapper costs more than the clipping.
-try:
-    from numpy._core.umath import clip as _clip  # numpy >= 2
-except ImportError:  # numpy 1.26
-    from numpy.core.umath import clip as _clip
 
 
 def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:

@@ -148,8 +148,6 @@ class SolverConfig(_Strict):
     precondition: bool = True
     precondition_refresh_frames: int = Field(4, ge=1)  # and whenever a projection switches
     xtol_abs_rad: float = Field(1e-4, gt=0)
-    # SLSQP's start: the last answer plus this fraction of its last step (0: the last answer).
-    warm_start_extrapolation: float = Field(0.0, ge=0.0, le=1.0)
 
 
 class FramePointConfig(_Strict):

@@ -20,6 +20,12 @@ import pinocchio as pin
 
 from common.mapping.hand.errors import MappingConfigError
 
+# The clip ufunc itself: np.clip's Python wrapper costs more than the clipping (hot paths).
+try:
+    from numpy._core.umath import clip as clip_ufunc  # numpy >= 2
+except ImportError:  # numpy 1.26
+    from numpy.core.umath import clip as clip_ufunc
+
 
 @dataclass(frozen=True)
 class Coupling:
@@ -239,7 +245,7 @@ class HandKinematics:
 
     def clamp_free(self, u_rad: np.ndarray) -> np.ndarray:
         """Free joints clipped to their (coupling-aware) limits [rad]."""
-        return np.clip(u_rad, self.u_lower_rad, self.u_upper_rad)
+        return clip_ufunc(u_rad, self.u_lower_rad, self.u_upper_rad)
 
     # ------------------------------------------------------------------ evaluation
     def update(self, u_rad: np.ndarray, with_jacobian: bool = True) -> np.ndarray:

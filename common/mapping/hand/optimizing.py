@@ -73,6 +73,7 @@ class OptimizingMapper(HandMapper):
             if capsule_point_index else None)
         self._s1_mask = group.kind == S1
         self._Q = np.zeros((K, K))
+        self._A2T = 2.0 * self._incidence.T
         self._b = np.zeros((K, 3))
         self._QP = np.zeros((K, 3))
         self._c0 = 0.0
@@ -98,8 +99,6 @@ class OptimizingMapper(HandMapper):
         # Preallocated per-frame state.
         self._u_prev = kin.free_from_q(self._q_last).copy()
         self._best_u = self._u_prev.copy()
-        self._u_step = np.zeros(kin.nu)  # the last frame's answer minus the one before [rad]
-        self._predict = cfg.solver.warm_start_extrapolation
         self._best_cost = np.inf
         self._cache_g = np.zeros(kin.nu)
         self._cache_f = 0.0
@@ -108,7 +107,7 @@ class OptimizingMapper(HandMapper):
         self._precondition = s.precondition
         self._refresh_D = s.precondition_refresh_frames
         self._since_D = s.precondition_refresh_frames  # first solve computes it
-        self._proj_at_D = np.zeros(group.n, dtype=bool)
+        self._proj_at_D = b""  # the projection flags (bytes) D was taken with
         self._xtol_rad = s.xtol_abs_rad
         self._ftol_abs = s.ftol_abs
         self._D = np.ones(kin.nu)  # u = D z: SLSQP works on z
@@ -157,7 +156,6 @@ class OptimizingMapper(HandMapper):
         self.targets.reset()
         self._since_D = self._refresh_D
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
-        self._u_step[:] = 0.0
 
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
@@ -258,11 +256,12 @@ class OptimizingMapper(HandMapper):
 
     def _set_quadratic(self) -> None:
         """Q, b, c0 of the vector terms for this frame's targets and weights."""
-        A, w, T = self._incidence, self.targets.w1, self.targets.target_m
-        wA = A * w[:, None]
-        np.dot(2.0 * A.T, wA, out=self._Q)
-        np.dot(2.0 * wA.T, T, out=self._b)
-        self._c0 = float(np.einsum("i,ij,ij->", w, T, T))
+        w, T = self.targets.w1, self.targets.target_m
+        wA = self._incidence * w[:, None]
+        np.dot(self._A2T, wA, out=self._Q)
+        wT = T * w[:, None]
+        np.dot(self._A2T, wT, out=self._b)
+        self._c0 = float(np.vdot(wT, T))
         self._w2_sum = float(self.targets.w2_s1.sum()) if self._has_term else 0.0
 
     def _diag_hessian(self) -> np.ndarray:
@@ -352,10 +351,7 @@ class OptimizingMapper(HandMapper):
             self._term_target[:] = self.joint_map.robot_from_human(human_q_rad)[self._term_entries]
         self._set_quadratic()
         kin = self.kin
-        # Warm start: the last answer, moved on by its last step (the human moves smoothly
-        # at the frame rate, so the next optimum lies about that far along): fewer SLSQP
-        # iterations in a motion, and a held pose's answer is still the stopping test's.
-        u0 = kin.clamp_free(self._u_prev + self._predict * self._u_step)
+        u0 = kin.clamp_free(self._u_prev)
         self._best_cost, self._best_viol = np.inf, np.inf
         # SLSQP's first point; also where the preconditioner and the frame's pairs are taken.
         self._evaluate(u0, select_pairs=True)
@@ -367,14 +363,14 @@ class OptimizingMapper(HandMapper):
             # H changes slowly: refresh it every few solves, or when a projection switched.
             self._since_D += 1
             proj = self.targets.projected
-            if self._since_D >= self._refresh_D or not np.array_equal(proj, self._proj_at_D):
+            proj_b = proj.tobytes()
+            if self._since_D >= self._refresh_D or proj_b != self._proj_at_D:
                 self._D = 1.0 / np.sqrt(np.maximum(self._diag_hessian(), 1e-6))
-                self._proj_at_D[:] = proj
+                self._proj_at_D = proj_b
                 self._since_D = 0
                 self._bounds_D = None
         if skip:
             self.last_cost = self._best_cost
-            np.subtract(u0, self._u_prev, out=self._u_step)
             self._u_prev = u0.copy()
             return MapResult(kin.expand(u0).copy(), True, time.perf_counter() - t0, 1)
         opt = self._opt
@@ -425,7 +421,6 @@ class OptimizingMapper(HandMapper):
             np.isfinite(u)
         ):
             self.counters.solver_failures += 1
-            self._u_step[:] = 0.0
             return MapResult(self._q_last.copy(), False, time.perf_counter() - t0, n_evals)
         feasible = feasible and self._best_viol <= self._hold_viol_m
         if not feasible and self._last_feasible:
@@ -435,13 +430,10 @@ class OptimizingMapper(HandMapper):
             self.counters.extra["infeasible_holds"] = (
                 self.counters.extra.get("infeasible_holds", 0) + 1)
             self._last_feasible = False  # next frame: take the best point rather than stall
-            self._u_step[:] = 0.0
             return MapResult(self._q_last.copy(), True, time.perf_counter() - t0, n_evals)
         self._last_feasible = feasible
         self.last_cost = self._best_cost
-        u = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
-        np.subtract(u, self._u_prev, out=self._u_step)
-        self._u_prev = u
+        self._u_prev = self.kin.clamp_free(u)  # a copy; z * D can round past a limit by 1 ulp
         q = self.kin.expand(self._u_prev).copy()
         return MapResult(q, True, time.perf_counter() - t0, n_evals)
 

@@ -105,6 +105,9 @@ class VectorTargets:
         self.is_s1 = kind == S1
         self.lambdas = (w.lambda1, w.lambda2, w.lambda3)
         self.eps1_m, self.eps2_m = w.eps1_m, w.eps2_m
+        # searchsorted(edges, d) (side left) counts the edges below d: 0, 1 or 2.
+        self._eps_edges = np.array([min(w.eps1_m, w.eps2_m), w.eps2_m])  # as the if-chain
+        self._lambda_by_band = np.array([w.lambda3, w.lambda2, w.lambda1])
         # h = Hk @ keypoints: +1 at the task keypoint, -1 at the origin, one matmul a frame.
         self._Hk = np.zeros((group.n, 21))
         self._Hk[np.arange(group.n), group.human_task] += 1.0
@@ -125,8 +128,7 @@ class VectorTargets:
         h = self._Hk @ keypoints_m
         if self.rotate:
             h = h @ self.R_robot_human.T
-        d = np.sqrt(np.einsum("ij,ij->i", h, h))
-        self.human_dist_m[:] = d
+        d = np.sqrt(np.einsum("ij,ij->i", h, h), out=self.human_dist_m)
         # Hysteresis: enter below enter_m, leave only above exit_m, so a pinch holds.
         proj = self.projected
         proj |= d < self.enter_m
@@ -134,6 +136,6 @@ class VectorTargets:
         scale = np.where(proj, self.eta_m / np.maximum(d, 1e-9), self.alpha)  # eq 2
         np.multiply(h, scale[:, None], out=self.target_m)
         np.copyto(self.w1, np.where(proj, self.mu_projected, self.mu_far))  # eq 3
-        ds1 = d[self.is_s1]
-        l1, l2, l3 = self.lambdas
-        self.w2_s1[:] = np.where(ds1 > self.eps2_m, l1, np.where(ds1 > self.eps1_m, l2, l3))  # eq 4
+        # eq 4: lambda1 beyond eps2, lambda2 beyond eps1, else lambda3 (one lookup).
+        band = np.searchsorted(self._eps_edges, d[self.is_s1])
+        np.take(self._lambda_by_band, band, out=self.w2_s1)
