@@ -104,7 +104,7 @@ class GraspSpec:
     hand_yaw_rad: float = 0.0
     hand_pitch_rad: float = 0.6
     yaw_matters: bool = True
-    squeeze: float = 0.3
+    squeeze: float = 0.5
     xy_m: tuple[float, float] | None = None
     symmetry_rad: float = math.pi
     grasp_offset_m: tuple[float, float] = (0.0, 0.0)
@@ -147,6 +147,7 @@ class TrialConfig:
     object_yaw_noise_rad: float = 0.3  # uniform ±
     place_pos_noise_m: float = 0.004  # operator placement error, Gaussian σ per axis
     place_yaw_noise_rad: float = math.radians(3.0)  # Gaussian σ
+    power_thumb_lag: float = 0.3  # power grasp: the thumb flexion starts this far into the closure
     finger_bias_rad: float = 0.04  # per-DoF constant bias of the operator's grasp, σ
     tremor_rad: float = 0.005  # per-frame noise, σ
     pregrasp_m: float = 0.07  # pre-grasp distance back along the approach
@@ -235,6 +236,12 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
     return 0.5 * (thumb[k] + other[k]), direction / np.linalg.norm(direction)
 
 
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    """0 -> 1 with zero slope at both ends (a person starts and ends a motion slowly)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generator,
                        hand: HandModel | None = None) -> HumanMotion:
     """The operator's closing motion for ``spec``: open -> grasp (with squeeze), plus noise.
@@ -246,11 +253,18 @@ def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generat
     q_end = _final_pose(hand, spec)
     q_open = hand.pose("open")
     n = max(2, int(round(cfg.close_s * cfg.frame_rate_hz)) + 1)
-    s = np.linspace(0.0, 1.0, n)
-    s = s * s * (3.0 - 2.0 * s)  # smoothstep: a person starts and ends slowly
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    s = np.repeat(_smoothstep(t), 20, axis=1)
+    if spec.human_pose == "power" and cfg.power_thumb_lag > 0.0:
+        # A cylindrical grasp: the fingers wrap the object first, the thumb closes over it
+        # last (it would otherwise push the object off the palm before the fingers hold it).
+        lag = cfg.power_thumb_lag
+        s[:, 4:] = _smoothstep(t / (1.0 - lag))
+        s[:, 1:4] = _smoothstep((t - lag) / (1.0 - lag))
+        s[:, 0:1] = _smoothstep(t / (1.0 - lag))  # palmar abduction: the thumb opens early
     bias = rng.normal(0.0, cfg.finger_bias_rad, 20)
     tremor = rng.normal(0.0, cfg.tremor_rad, (n, 20))
-    q = q_open + s[:, None] * (q_end - q_open) + s[:, None] * bias + tremor
+    q = q_open + s * (q_end - q_open) + s * bias + tremor
     q = hand.clamp(q)
     point, direction = human_grasp_frame(hand, spec, cfg.alpha)
     return HumanMotion(q, hand.keypoints_m(q), point, direction)
