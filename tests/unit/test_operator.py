@@ -13,12 +13,19 @@ import pytest
 
 from common.human.arm import ArmShape, ImuCalibration, hand_position_m
 from common.human.glove import calibrate_two_pose
-from common.human.hand import default_hand
+from common.human.hand import TIP_KEYPOINTS, default_hand
+from common.mapping.hand import load_mapping
 from common.rotations import quat_from_axis_angle, quat_to_matrix
 from common.sim.operator import Observation, OperatorBeliefs, OperatorParams, SimOperator
 from common.sim.operator_arm import READY_POSE_RAD, HumanArmIK
 from common.sim.operator_devices import SimWearables, WearableParams
-from common.sim.operator_tasks import OBJECTS, TASK_NAMES, build_task
+from common.sim.operator_tasks import (
+    OBJECTS,
+    TASK_NAMES,
+    THUMB_ALONGSIDE_RAD,
+    build_task,
+    power_grasp_pose,
+)
 
 DT = 0.01
 BOTTLE = np.array([0.65, 0.10, 0.10])
@@ -238,3 +245,20 @@ def test_every_named_task_builds():
         assert len(build_task(name, params, default_hand())) > 6
     with pytest.raises(KeyError, match="grasp_bottle"):
         build_task("juggle", params, default_hand())
+
+
+def test_side_power_grasp_lays_the_thumb_along_and_stays_clear_of_the_pinch_projection():
+    hand = default_hand()
+    grasp = power_grasp_pose(hand, OBJECTS["bottle"].diameter_m)
+    assert np.allclose(grasp[:4], THUMB_ALONGSIDE_RAD)  # not opposed onto the bottle's top
+    flex = [5, 9, 13, 17]  # mcp flexion of index … little: the fingers wrap
+    assert np.all(grasp[flex] > 0.5)
+    # anywhere on the closing motion the thumb tip stays farther from every fingertip than
+    # the hybrid mapper's S1 pinch threshold, so no pinch is projected across the bottle
+    enter_m = load_mapping("casia").weights.s1.enter_m
+    q_open = hand.pose("open")
+    for s in np.linspace(0.0, 1.0, 11):
+        kp = hand.keypoints_m(q_open + s * (grasp - q_open))
+        thumb = kp[TIP_KEYPOINTS["thumb"]]
+        for finger in ("index", "middle", "ring", "little"):
+            assert np.linalg.norm(kp[TIP_KEYPOINTS[finger]] - thumb) > enter_m + 0.02
