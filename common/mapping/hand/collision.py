@@ -152,6 +152,7 @@ class CapsuleCollision:
         self.value = np.zeros(n)
         self.jac_q = np.zeros((n, nv))
         self._line = np.zeros((n, 6))  # (u, c1 x u) per pair
+        self.evaluations = 0  # calls of ``evaluate``: tells a caller its values are current
         # Active set of the current frame (set by ``begin_frame``).
         self.n_active = 0
         self.active = np.zeros(0, dtype=int)
@@ -167,6 +168,7 @@ class CapsuleCollision:
         capsule and not the other, so d dist / dq_j = u . v_j + (c1 x u) . w_j, signed,
         where u = (c1 - c2) / dist (c2 x u = c1 x u: one line, one matmul for all pairs).
         """
+        self.evaluations += 1
         X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
         dist, diff, _, _, c1 = segment_distances(X)
         np.subtract(self._safe_m, dist, out=self.value)

@@ -134,6 +134,8 @@ class OptimizingMapper(HandMapper):
         self._relin_m = cfg.collision.relinearize_m if cfg.collision is not None else 0.0
         self._linearize = self._relin_m > 0.0
         self._lin_u = np.zeros(kin.nu)
+        # The u (bytes) and the evaluation count of the collision's current all-pair values.
+        self._col_u, self._col_n = b"", -1
         self._lin_du = np.zeros(kin.nu)
         self._min_resolve_evals = 3
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
@@ -156,6 +158,7 @@ class OptimizingMapper(HandMapper):
         self.targets.reset()
         self._since_D = self._refresh_D
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
+        self._col_u = b""
 
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
@@ -228,7 +231,11 @@ class OptimizingMapper(HandMapper):
             self._con_val += self._lin_val
             viol = float(self._con_val.max())
         if evaluated:
-            col.evaluate(P, kin.data.J)
+            ub = u.tobytes()
+            if not (select_pairs and ub == self._col_u and col.evaluations == self._col_n):
+                col.evaluate(P, kin.data.J)
+                self._col_u, self._col_n = ub, col.evaluations
+            # else: the last frame's answer check left every pair's exact values at this u
             if select_pairs:
                 # Thumb-finger contact is allowed where the human's tips are within S1's enter
                 # distance (not in the hysteresis band above it): that contact is the pinch.
@@ -387,9 +394,12 @@ class OptimizingMapper(HandMapper):
             # continue from there (rare: the selection keeps pairs within broad_phase_m).
             col = self.collision
             for attempt in range(self._max_resolves + 1):
-                u1 = self._best_u.copy()
-                if not self._best_has_value:  # no constraint this frame: no pair evaluated
-                    col.evaluate(self._best_P)
+                u1 = kin.clamp_free(self._best_u)  # a copy, as answered
+                if not self._best_has_value:  # linearised (or no constraint) at the answer
+                    # Exact values and Jacobians of every pair at the answer, which is also
+                    # the next frame's start: its first evaluation reuses them.
+                    col.evaluate(kin.update(u1), kin.data.J)
+                    self._col_u, self._col_n = u1.tobytes(), col.evaluations
                     np.copyto(self._best_value, col.value)
                 added = col.extend(self._best_value)
                 # The exact clearances of the constrained pairs at the answer: the linearised
