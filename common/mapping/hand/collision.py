@@ -204,8 +204,8 @@ class CapsuleCollision:
         than its clearance) [m], -inf with none active."""
         if not self.n_active:
             return -np.inf
-        np.take(self.value, self.active, out=value)
-        np.take(self.jac_q, self.active, axis=0, out=jac_q)
+        self.value.take(self.active, out=value)  # ndarray methods: no np.* wrapper call
+        self.jac_q.take(self.active, axis=0, out=jac_q)
         return float(value.max())
 
     def extend(self, value: np.ndarray) -> int:

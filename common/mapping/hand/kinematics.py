@@ -260,7 +260,7 @@ class HandKinematics:
             pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         if self._oMf_translation is not None:
-            np.take(self._oMf_translation, self._frame_ids_arr, axis=0, out=self.pos_m)
+            self._oMf_translation.take(self._frame_ids_arr, axis=0, out=self.pos_m)
         else:
             oMf = self.data.oMf
             for k, fid in enumerate(self._frame_ids):

@@ -71,9 +71,9 @@ class HandMapper(ABC):
         """
         self.counters.frames += 1
         kp = np.asarray(keypoints_m, dtype=float)
-        if kp.shape != (N_KEYPOINTS, 3) or not np.all(np.isfinite(kp)) or (
+        if kp.shape != (N_KEYPOINTS, 3) or not np.isfinite(kp).all() or (
             human_q_rad is not None
-            and (np.shape(human_q_rad) != (20,) or not np.all(np.isfinite(human_q_rad)))
+            and (np.shape(human_q_rad) != (20,) or not np.isfinite(human_q_rad).all())
         ):
             self.counters.rejected_inputs += 1
             return MapResult(self._q_last.copy(), False, 0.0, 0)

@@ -138,4 +138,4 @@ class VectorTargets:
         np.copyto(self.w1, np.where(proj, self.mu_projected, self.mu_far))  # eq 3
         # eq 4: lambda1 beyond eps2, lambda2 beyond eps1, else lambda3 (one lookup).
         band = np.searchsorted(self._eps_edges, d[self.is_s1])
-        np.take(self._lambda_by_band, band, out=self.w2_s1)
+        self._lambda_by_band.take(band, out=self.w2_s1)
