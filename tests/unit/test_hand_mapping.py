@@ -301,3 +301,30 @@ def test_collision_constraint_gradient_matches_finite_differences(casia):
         du[j] = h
         fd = (values(u + du)[0] - values(u - du)[0]) / (2 * h)
         assert np.allclose(fd, J[:, j], atol=1e-5), kin.free_joint_names[j]
+
+
+def test_capsule_spanning_a_joint_is_rejected(casia):
+    # The clearance gradient treats each capsule as one rigid link; from the MCP to the DIP
+    # the index PIP bends in between.
+    caps = [c.model_copy(update={"b": c.b.model_copy(update={"frame": "index_dip"})})
+            if c.name == "index_proximal" else c for c in casia.collision.capsules]
+    cfg = casia.model_copy(update={"collision": casia.collision.model_copy(
+        update={"capsules": caps})})
+    with pytest.raises(MappingConfigError, match="index_proximal"):
+        create_mapper(cfg, "hybrid")
+
+
+def test_clearances_are_reused_only_at_the_same_q(casia):
+    mapper = create_mapper(casia, "hybrid")
+    kp, q = _frame("fist")
+    for _ in range(3):
+        mapper.map(kp, q)
+    col = mapper.collision
+    assert mapper._n_con > 0
+    u = mapper._u_prev.copy()
+    mapper._evaluate(u, exact=True)
+    n, v = col.evaluations, mapper._con_val.copy()
+    mapper._evaluate(u.copy(), exact=True)  # same q: the stored exact values
+    assert col.evaluations == n and np.array_equal(mapper._con_val, v)
+    mapper._evaluate(u + 1e-3, exact=True)  # another q: evaluated afresh
+    assert col.evaluations == n + 1 and not np.array_equal(mapper._con_val, v)

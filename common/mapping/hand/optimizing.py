@@ -232,10 +232,11 @@ class OptimizingMapper(HandMapper):
             viol = float(self._con_val.max())
         if evaluated:
             ub = u.tobytes()
-            if not (select_pairs and ub == self._col_u and col.evaluations == self._col_n):
+            if not (ub == self._col_u and col.evaluations == self._col_n):
                 col.evaluate(P, kin.data.J)
                 self._col_u, self._col_n = ub, col.evaluations
-            # else: the last frame's answer check left every pair's exact values at this u
+            # else: the answer check (this frame's, before a re-run, or the last frame's,
+            # before this first evaluation) left every pair's exact values at this u
             if select_pairs:
                 # Thumb-finger contact is allowed where the human's tips are within S1's enter
                 # distance (not in the hysteresis band above it): that contact is the pinch.
