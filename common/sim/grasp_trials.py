@@ -104,7 +104,7 @@ class GraspSpec:
     hand_yaw_rad: float = 0.0
     hand_pitch_rad: float = 0.6
     yaw_matters: bool = True
-    squeeze: float = 0.5
+    squeeze_m: float = 0.01
     xy_m: tuple[float, float] | None = None
     symmetry_rad: float = math.pi
     grasp_offset_m: tuple[float, float] = (0.0, 0.0)
@@ -147,7 +147,11 @@ class TrialConfig:
     object_yaw_noise_rad: float = 0.3  # uniform ±
     place_pos_noise_m: float = 0.004  # operator placement error, Gaussian σ per axis
     place_yaw_noise_rad: float = math.radians(3.0)  # Gaussian σ
-    power_thumb_lag: float = 0.3  # power grasp: the thumb flexion starts this far into the closure
+    power_preshape_m: float = 0.05  # power grasp: start aperture over contact (diameter) [m]
+    # Time to form the preshape from the open hand. It is formed during the reach, before the
+    # pre-grasp pose (in reach-to-grasp the aperture peaks about two thirds into the reach;
+    # the pre-grasp is the reach's last few cm), so its frames are mapped before the approach.
+    preshape_s: float = 0.4
     finger_bias_rad: float = 0.04  # per-DoF constant bias of the operator's grasp, σ
     tremor_rad: float = 0.005  # per-frame noise, σ
     pregrasp_m: float = 0.07  # pre-grasp distance back along the approach
@@ -194,15 +198,77 @@ class HumanMotion(NamedTuple):
     keypoints_m: np.ndarray  # (n, 21, 3) wrist frame
     grasp_point_m: np.ndarray  # (3,) where the object sits in the operator's grip
     grasp_dir: np.ndarray  # (3,) unit closing direction (thumb -> fingers; power: palm normal)
-
-
-def _final_pose(hand: HandModel, spec: GraspSpec) -> np.ndarray:
-    if spec.human_pose == "power":
-        return hand.power_grasp(spec.squeeze * spec.width_m / 1.5)
-    return hand.pose(spec.human_pose)
+    n_reach: int = 0  # leading frames (open -> preshape) made before the approach starts
 
 
 FINGER_THICKNESS_M = 0.018  # human finger: keypoints lie on the bone axis, skin ~9 mm off it
+# Finger and thumb bones (keypoint pairs) that wrap the object in a power grasp.
+_POWER_BONES = ((5, 6), (6, 7), (7, 8), (9, 10), (10, 11), (11, 12), (13, 14), (14, 15),
+                (15, 16), (17, 18), (18, 19), (19, 20), (2, 3), (3, 4))
+
+
+def _power_axis_xz_m(hand: HandModel, diameter_m: float) -> np.ndarray:
+    """(x, z) [m] of the axis of ``HandModel.power_grasp(diameter_m)``'s cylinder (along y at
+    the middle MCP, palm touching it), wrist frame."""
+    return np.array([float(hand.shape.base_pos_m[2][0]) - 0.005, -(0.5 * diameter_m + 0.012)])
+
+
+def power_skin_clearance_m(hand: HandModel, diameter_m: float) -> float:
+    """Radius [m] of the largest cylinder, on the axis of ``power_grasp(diameter_m)``, that the
+    finger and thumb bones clear with their skin (FINGER_THICKNESS_M / 2 off the bone axis).
+
+    ``power_grasp`` puts the joint keypoints on a circle; the straight bones between them are
+    chords that dip inside it (the proximal phalanx most), so the skin closes on a smaller
+    cylinder than the keypoints suggest: about 1.3 cm less in diameter.
+    """
+    kp = hand.keypoints_m(hand.power_grasp(diameter_m))[:, [0, 2]]
+    ax = _power_axis_xz_m(hand, diameter_m)
+    a = kp[[b[0] for b in _POWER_BONES]]
+    b = kp[[b[1] for b in _POWER_BONES]]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", ax - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    dist = np.linalg.norm(a + t[:, None] * ab - ax, axis=1)
+    return float(dist.min()) - 0.5 * FINGER_THICKNESS_M
+
+
+_CONTACT_CACHE: dict[tuple[int, float], float] = {}
+
+
+def power_contact_diameter_m(hand: HandModel, object_diameter_m: float) -> float:
+    """The ``power_grasp`` diameter [m] at which the operator's skin first touches a cylinder
+    of ``object_diameter_m`` (bisection on ``power_skin_clearance_m``, which grows with it)."""
+    key = (id(hand), round(object_diameter_m, 5))
+    if key not in _CONTACT_CACHE:
+        lo, hi = object_diameter_m, 0.15
+        for _ in range(14):  # 0.15 m / 2^14: under 0.01 mm
+            mid = 0.5 * (lo + hi)
+            if 2.0 * power_skin_clearance_m(hand, mid) >= object_diameter_m:
+                hi = mid
+            else:
+                lo = mid
+        _CONTACT_CACHE[key] = hi
+    return _CONTACT_CACHE[key]
+
+
+def _final_pose(hand: HandModel, spec: GraspSpec, alpha: float = 1.5) -> np.ndarray:
+    if spec.human_pose == "power":
+        d_contact = power_contact_diameter_m(hand, spec.width_m / alpha)
+        return hand.power_grasp(max(0.005, d_contact - spec.squeeze_m))
+    return hand.pose(spec.human_pose)
+
+
+
+def _start_pose(hand: HandModel, spec: GraspSpec, cfg: TrialConfig) -> np.ndarray:
+    """The hand as it arrives: open flat (pinch, tripod), or preshaped for a power grasp.
+
+    A person reaching for a bottle opens the hand wider than the bottle, thumb already
+    opposed (reach-to-grasp: the aperture peaks above the object's size before contact), then
+    closes. Closing from the flat hand instead would swing the thumb through the object.
+    """
+    if spec.human_pose != "power" or cfg.power_preshape_m <= 0.0:
+        return hand.pose("open")
+    d_contact = power_contact_diameter_m(hand, spec.width_m / cfg.alpha)
+    return hand.power_grasp(min(0.15, d_contact + cfg.power_preshape_m))
 
 
 def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
@@ -217,12 +283,14 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
     """
     w_h = spec.width_m / alpha
     if spec.human_pose == "power":
-        kp = hand.keypoints_m(hand.power_grasp(w_h))
-        # common.human.hand.power_grasp: cylinder along y at the middle MCP, palm touching it.
-        x = float(hand.shape.base_pos_m[2][0]) - 0.005
+        # The axis of the wrap at the moment the skin touches the object (not of a wrap of the
+        # object's own diameter, whose bones would cut into it).
+        d_contact = power_contact_diameter_m(hand, w_h)
+        kp = hand.keypoints_m(hand.power_grasp(d_contact))
+        x, z = _power_axis_xz_m(hand, d_contact)
         y = float(np.mean(kp[[5, 9, 13, 17], 1]))
-        return np.array([x, y, -(0.5 * w_h + 0.012)]), np.array([0.0, 0.0, -1.0])
-    q_open, q_end = hand.pose("open"), _final_pose(hand, spec)
+        return np.array([x, y, z]), np.array([0.0, 0.0, -1.0])
+    q_open, q_end = hand.pose("open"), _final_pose(hand, spec, alpha)
     s = np.linspace(0.0, 1.0, 201)[:, None]
     kp = hand.keypoints_m(q_open + s * (q_end - q_open))
     thumb = kp[:, TIP_KEYPOINTS["thumb"]]
@@ -244,30 +312,30 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
 
 def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generator,
                        hand: HandModel | None = None) -> HumanMotion:
-    """The operator's closing motion for ``spec``: open -> grasp (with squeeze), plus noise.
+    """The operator's hand motion for ``spec``, plus noise: (power) open -> preshape while the
+    arm reaches in, then the closure -> grasp with its squeeze.
 
     The final pose is the named pinch/tripod (fingertips together: past contact for any object
-    between them) or a power grasp of ``squeeze`` × the object's (human-scale) diameter.
+    between them) or a power grasp closed ``squeeze_m`` past the diameter at which the skin
+    touches the object (``power_contact_diameter_m``). Pinch and tripod start from the open
+    hand, power grasps from a preshape ``power_preshape_m`` wider than contact (``_start_pose``),
+    formed from the open hand before the arm's approach (``HumanMotion.n_reach`` frames).
     """
     hand = hand or default_hand()
-    q_end = _final_pose(hand, spec)
+    q_end = _final_pose(hand, spec, cfg.alpha)
     q_open = hand.pose("open")
+    q_start = _start_pose(hand, spec, cfg)
+    n_reach = 0 if np.array_equal(q_start, q_open) else int(round(
+        cfg.preshape_s * cfg.frame_rate_hz))
     n = max(2, int(round(cfg.close_s * cfg.frame_rate_hz)) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    s = np.repeat(_smoothstep(t), 20, axis=1)
-    if spec.human_pose == "power" and cfg.power_thumb_lag > 0.0:
-        # A cylindrical grasp: the fingers wrap the object first, the thumb closes over it
-        # last (it would otherwise push the object off the palm before the fingers hold it).
-        lag = cfg.power_thumb_lag
-        s[:, 4:] = _smoothstep(t / (1.0 - lag))
-        s[:, 1:4] = _smoothstep((t - lag) / (1.0 - lag))
-        s[:, 0:1] = _smoothstep(t / (1.0 - lag))  # palmar abduction: the thumb opens early
-    bias = rng.normal(0.0, cfg.finger_bias_rad, 20)
-    tremor = rng.normal(0.0, cfg.tremor_rad, (n, 20))
-    q = q_open + s * (q_end - q_open) + s * bias + tremor
-    q = hand.clamp(q)
+    s = _smoothstep(np.linspace(0.0, 1.0, n))[:, None]
+    q = q_start + s * (q_end - q_start) + s * rng.normal(0.0, cfg.finger_bias_rad, 20)
+    if n_reach:
+        r = _smoothstep(np.linspace(0.0, 1.0, n_reach + 1))[:-1, None]
+        q = np.concatenate([q_open + r * (q_start - q_open), q])
+    q = hand.clamp(q + rng.normal(0.0, cfg.tremor_rad, q.shape))
     point, direction = human_grasp_frame(hand, spec, cfg.alpha)
-    return HumanMotion(q, hand.keypoints_m(q), point, direction)
+    return HumanMotion(q, hand.keypoints_m(q), point, direction, n_reach)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -565,6 +633,8 @@ class GraspTrialRunner:
         path, ik_err = self._arm_path(sc, wp)
         for _ in range(3):  # the operator holds the open hand before closing (warm start)
             hand_u0 = mapped(0)
+        for k in range(1, motion.n_reach + 1):  # power: the preshape, formed on the way in
+            hand_u0 = mapped(k)
         self._reset_state(sc, draw, path["approach"][0], hand_u0)
         rest = sc.object_height_m(d)
         sensor = HandContactSensor(m) if feedback else None
@@ -576,7 +646,7 @@ class GraspTrialRunner:
         target = hand_u0.copy()
         frame_dt = 1.0 / cfg.frame_rate_hz
         n_frames = len(motion.q20_rad)
-        k_frame, k_stop, next_frame_t = 0, None, 0.0
+        k_frame, k_stop, next_frame_t = motion.n_reach, None, 0.0
         felt_max = 0.0
         phases = (("approach", cfg.approach_s), ("close", cfg.close_s + cfg.settle_s),
                   ("lift", cfg.lift_s), ("hold", cfg.hold_s))
