@@ -9,8 +9,11 @@ A trial, all in simulated time and in-process (no zenoh):
    point in the human wrist frame, times α, in the robot wrist frame — plus a placement error
    drawn from the seed. The arm reaches a pre-grasp pose, then moves in (joint-space
    interpolation between IK waypoints).
-3. The human hand closes from open to the grasp pose (pinch, tripod or power grasp, with a
-   squeeze past contact), with a per-trial joint bias and per-frame tremor from the seed.
+3. The human hand closes to the grasp pose, with a per-trial joint bias and per-frame tremor
+   from the seed: pinch and tripod from the open hand to the fingertips together; a power
+   grasp from a preshape (hand opened 5 cm wider than the object, thumb opposed, formed from
+   the open hand before the approach) to 1 cm past the diameter at which the operator's skin
+   touches the object.
    Every frame goes through the mapper under test; the robot hand's position servos track
    the mapped joints (rate-limited to the joints' max speeds).
 4. The arm lifts the hand 10 cm and holds for 5.5 s.
@@ -55,6 +58,8 @@ __all__ = [
     "TrialConfig",
     "TrialResult",
     "human_grasp_motion",
+    "power_contact_diameter_m",
+    "power_skin_clearance_m",
 ]
 
 MODES: tuple[str, ...] = ("hybrid", "direct_joint", "direct_cartesian")
@@ -83,7 +88,8 @@ class GraspSpec:
         hand_pitch_rad: fingers tipped down from the horizontal (top), so the forearm comes
             from above rather than along the table.
         yaw_matters: False for round objects (their heading is not varied).
-        squeeze: final human power grasp diameter as a fraction of the contact diameter.
+        squeeze_m: how far the operator's power grasp closes past skin contact [m] (wrap
+            diameter, human scale; ``power_contact_diameter_m``).
         symmetry_rad: headings this far apart grasp the object alike (pi: the closing line
             has no sign; pi/2: a square block).
         grasp_offset_m: where the hand closes, in the object's horizontal frame [m] (its

@@ -8,7 +8,17 @@ import numpy as np
 import pytest
 
 from benchmarks.experiments.stats import wilson
-from common.sim.grasp_trials import GRASP_SPECS, GraspTrialRunner, human_grasp_frame
+from common.sim.grasp_trials import (
+    _POWER_BONES,
+    FINGER_THICKNESS_M,
+    GRASP_SPECS,
+    GraspTrialRunner,
+    TrialConfig,
+    human_grasp_frame,
+    human_grasp_motion,
+    power_contact_diameter_m,
+    power_skin_clearance_m,
+)
 
 
 def test_wilson_interval_matches_textbook_values():
@@ -43,6 +53,38 @@ def test_pinch_grasp_point_lies_between_the_thumb_and_finger_pads():
     assert np.linalg.norm(direction) == pytest.approx(1.0)
     assert point[2] < 0.0  # on the palm side of the hand
     assert 0.05 < point[0] < 0.2  # in front of the palm, within finger reach
+
+
+@pytest.mark.parametrize("name", ["bottle", "cleanser_bottle", "wine_glass"])
+def test_power_motion_closes_on_the_object_not_through_it(name):
+    """The operator's power grasp never puts skin more than the squeeze into the object: the
+    preshape clears it, the closure ends ``squeeze_m`` (diameter) past skin contact."""
+    from common.human.hand import default_hand
+
+    hand, spec, cfg = default_hand(), GRASP_SPECS[name], TrialConfig()
+    w_h = spec.width_m / cfg.alpha
+    d_c = power_contact_diameter_m(hand, w_h)
+    assert 2.0 * power_skin_clearance_m(hand, d_c) == pytest.approx(w_h, abs=2e-4)
+    assert d_c > w_h + 0.005  # the bones are chords: the keypoint circle must be wider
+    motion = human_grasp_motion(spec, cfg, np.random.default_rng(0), hand)
+    assert motion.n_reach > 0
+    point, _ = human_grasp_frame(hand, spec, cfg.alpha)
+    axis = point[[0, 2]]
+    worst = []
+    for kp in motion.keypoints_m[:, :, [0, 2]]:
+        a = kp[[b[0] for b in _POWER_BONES]]
+        ab = kp[[b[1] for b in _POWER_BONES]] - a
+        t = np.clip(np.einsum("ij,ij->i", axis - a, ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+        dist = np.linalg.norm(a + t[:, None] * ab - axis, axis=1)
+        worst.append(0.5 * w_h + 0.5 * FINGER_THICKNESS_M - dist.min())  # skin depth [m]
+    worst = np.array(worst)
+    # The preshape clears the object (the frames before it are made away from the object,
+    # before the approach: there the thumb swings through where the object will be).
+    assert worst[motion.n_reach] < 0.0
+    # Closure: never deeper than the squeeze (radius) plus the operator's bias/tremor (a few
+    # mm), and it does squeeze.
+    assert worst[motion.n_reach:].max() < 0.5 * spec.squeeze_m + 0.006
+    assert worst[-1] > 0.0
 
 
 def test_open_hand_lifts_nothing_but_a_closed_grasp_lifts_and_holds():
