@@ -163,7 +163,9 @@ class WireFloats(list):
 
 class _ArrayField:
     """Data descriptor over a ``vec`` field's slot: a :class:`WireFloats` value becomes a
-    ``float64`` array on first read and stays one (so in-place edits persist)."""
+    ``float64`` array on first read and stays one (so in-place edits persist). Two threads
+    reading a fresh message at once may each build an array, and one is kept: a message is
+    edited in place by one thread, as everywhere in this code."""
 
     __slots__ = ("slot",)
 
