@@ -30,8 +30,6 @@ _TINY = 1e-12
 _CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
 
 
-
-
 def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
     """The robot points the capsules need (both ends of each segment)."""
     pts = []
@@ -121,9 +119,8 @@ class CapsuleCollision:
         pa, pb = np.asarray(pa, dtype=int), np.asarray(pb, dtype=int)
         n = self.n_pairs = len(pa)
         radius = np.array([c.radius_m for c in caps])
-        self._safe_m = radius[pa] + radius[pb] + cfg.margin_m
-        self._radius = radius
-        self._pa, self._pb = pa, pb
+        self._touch_m = radius[pa] + radius[pb]  # centre-line distance at which they touch
+        self._safe_m = self._touch_m + cfg.margin_m
         # Point rows of p1, q1, p2, q2 of every pair, flat: one take reads all of them.
         self._ends_flat = np.stack([idx[pa, 0], idx[pa, 1], idx[pb, 0], idx[pb, 1]]).ravel()
         # Pinch mask: S1 vector k (thumb -> finger) lets the thumb's pinch capsule touch the
@@ -228,4 +225,4 @@ class CapsuleCollision:
         """Signed clearance dist - r_a - r_b of every pair at positions P (checks)."""
         X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
         dist = segment_distances(X)[0]
-        return dist - self._radius[self._pa] - self._radius[self._pb]
+        return dist - self._touch_m

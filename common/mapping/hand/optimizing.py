@@ -141,8 +141,7 @@ class OptimizingMapper(HandMapper):
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
                              else np.inf)
         self._best_viol = np.inf
-        # At the best point: the positions, and every pair's clearance value if evaluated.
-        self._best_P = np.zeros((K, 3))
+        # At the best point: every pair's clearance value, if evaluated there.
         self._best_value = np.zeros(self.collision.n_pairs if self.collision else 0)
         self._best_has_value = False
         if self.collision is not None:
@@ -163,27 +162,27 @@ class OptimizingMapper(HandMapper):
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
         """NLopt's view of the collision constraints over z = u / D (same cache)."""
-        zb = z.tobytes()
-        if not (self._cache_valid and zb == self._cache_zb):
-            self._cache_zb = zb
-            self._evaluate(z * self._D)
-            np.multiply(self._cache_g, self._D, out=self._gz)
+        self._evaluate_z(z)
         result[:] = self._con_val
         if grad.size > 0:
             np.multiply(self._con_jac_u, self._D, out=grad)
 
     def _objective(self, z: np.ndarray, grad: np.ndarray) -> float:
         """NLopt's view: the cost over z = u / D, with its gradient."""
-        # SLSQP's line search asks for f alone and then for f and grad at the same point:
-        # compute both every time and answer the repeat from the cache.
+        self._evaluate_z(z)
+        if grad.size > 0:
+            grad[:] = self._gz
+        return self._cache_f
+
+    def _evaluate_z(self, z: np.ndarray) -> None:
+        """Evaluate at u = z D unless z is the cached point; leaves the gradient over z in
+        ``_gz``. SLSQP asks for f alone, then for f and grad, then for the constraints at
+        the same point: compute all of them once and answer the repeats from the cache."""
         zb = z.tobytes()
         if not (self._cache_valid and zb == self._cache_zb):
             self._cache_zb = zb
             self._evaluate(z * self._D)
             np.multiply(self._cache_g, self._D, out=self._gz)
-        if grad.size > 0:
-            grad[:] = self._gz
-        return self._cache_f
 
     def _evaluate(self, u: np.ndarray, select_pairs: bool = False, exact: bool = False) -> float:
         """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g`` and the active
@@ -254,7 +253,6 @@ class OptimizingMapper(HandMapper):
                 else viol < self._best_viol:
             self._best_cost, self._best_viol = cost, viol
             self._best_u[:] = u
-            np.copyto(self._best_P, P)
             if evaluated:
                 np.copyto(self._best_value, col.value)
             self._best_has_value = evaluated
@@ -287,6 +285,10 @@ class OptimizingMapper(HandMapper):
         return H
 
     # ------------------------------------------------------------------ solve
+    def _count(self, key: str) -> None:
+        """One more of the named event in the metrics' ``counters.extra``."""
+        self.counters.extra[key] = self.counters.extra.get(key, 0) + 1
+
     def _install_constraints(self, n: int) -> None:
         self._opt.remove_inequality_constraints()
         self._n_con = n
@@ -315,8 +317,7 @@ class OptimizingMapper(HandMapper):
             # SLSQP's generic failure (e.g. an inconsistent linearised constraint set): the
             # best point it evaluated is still a valid answer; counted apart.
             code = nlopt.ROUNDOFF_LIMITED
-            self.counters.extra["slsqp_generic_failures"] = (
-                self.counters.extra.get("slsqp_generic_failures", 0) + 1)
+            self._count("slsqp_generic_failures")
         except (RuntimeError, ValueError):
             code = nlopt.FAILURE
         return code, opt.get_numevals()
@@ -416,7 +417,7 @@ class OptimizingMapper(HandMapper):
                     self._best_viol = exact_viol
                     break
                 key = "collision_resolves" if added else "collision_relinearizations"
-                self.counters.extra[key] = self.counters.extra.get(key, 0) + 1
+                self._count(key)
                 if added:
                     self._install_constraints(self.collision.n_active)
                 self._best_cost, self._best_viol = np.inf, np.inf
@@ -438,8 +439,7 @@ class OptimizingMapper(HandMapper):
             # Stopped (budget) before any point kept the links apart (a violation within half
             # the margin still leaves them that far from touching): the clearances depend on
             # q alone, so the last answer, which met them, still does; hold it.
-            self.counters.extra["infeasible_holds"] = (
-                self.counters.extra.get("infeasible_holds", 0) + 1)
+            self._count("infeasible_holds")
             self._last_feasible = False  # next frame: take the best point rather than stall
             return MapResult(self._q_last.copy(), True, time.perf_counter() - t0, n_evals)
         self._last_feasible = feasible
