@@ -64,19 +64,38 @@ def test_hybrid_has_no_self_collision_on_the_motion_set(results):
 
 
 def test_collision_capsules_match_the_hand_model(casia):
-    """The mapping file's capsules are the MuJoCo link capsules (a model edit must follow)."""
+    """The mapping file's capsules are the MuJoCo link capsules (a model edit must follow):
+    the radii, and the segments' end points at a random pose."""
     import mujoco
 
     from common import models
 
     mj = models.load_hand_mujoco()
-    for cap in casia.collision.capsules:
+    mapper = create_mapper(casia, "hybrid")
+    kin = mapper.kin
+    u = np.random.default_rng(3).uniform(kin.u_lower_rad, kin.u_upper_rad)
+    q, P = kin.expand(u), kin.update(u)
+    data = mujoco.MjData(mj)
+    for name in kin.joint_names:
+        data.qpos[mj.joint(name).qposadr[0]] = q[kin.model.joints[kin.model.getJointId(name)].idx_q]
+    mujoco.mj_kinematics(mj, data)
+    ends_map, ends_mj = [], []
+    for cap, rows in zip(casia.collision.capsules, mapper.collision.capsule_point_rows,
+                         strict=True):
         if cap.digit == "palm":
             continue
         geom = mj.geom(f"{cap.name}_geom")
         assert geom.type == mujoco.mjtGeom.mjGEOM_CAPSULE
         pad = 0.001 if cap.name.endswith("_distal") else 0.0  # the pad stands 1 mm proud
         assert cap.radius_m == pytest.approx(geom.size[0] + pad, abs=1e-6), cap.name
+        axis = data.geom_xmat[geom.id].reshape(3, 3)[:, 2] * geom.size[1]  # half-segment
+        ends_mj += [data.geom_xpos[geom.id] - axis, data.geom_xpos[geom.id] + axis]
+        ends_map += [P[rows[0]], P[rows[1]]]
+    # The two models' world frames need not agree: compare every distance between end points.
+    A, B = np.array(ends_map), np.array(ends_mj)
+    dist_map = np.linalg.norm(A[:, None] - A[None], axis=-1)
+    dist_mj = np.linalg.norm(B[:, None] - B[None], axis=-1)
+    assert np.abs(dist_map - dist_mj).max() < 1e-6
 
 
 def test_hybrid_beats_direct_joint_on_pinch_closure(results):
