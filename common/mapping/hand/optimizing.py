@@ -330,12 +330,12 @@ class OptimizingMapper(HandMapper):
         With collision constraints: u0 must be feasible, and the gradient is first projected
         off the binding constraints' normals (KKT: multipliers >= 0 cancel that part).
         """
+        if self._n_con and float(self._con_val.max()) > self._con_tol:
+            return False  # infeasible: no gradient test can pass it
         g = self._cache_g * self._D
         kin = self.kin
         g[(u0 <= kin.u_lower_rad) & (g > 0.0)] = 0.0  # pushing into a limit it sits on
         g[(u0 >= kin.u_upper_rad) & (g < 0.0)] = 0.0
-        if self._n_con and float(self._con_val.max()) > self._con_tol:
-            return False
         if 0.5 * float(g @ g) < self._ftol_abs:
             return True  # converged without any constraint's help (multipliers 0)
         if not self._n_con:
