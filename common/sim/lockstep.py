@@ -46,7 +46,7 @@ from common.sim.operator import Event, Observation, OperatorParams, SimOperator
 from common.sim.operator_tasks import build_task
 from common.sim.robot_sim import RobotSim
 from common.sim.robot_view import RobotHandView
-from common.sim.tasks import LiftHoldCriterion, TaskSpec, task_spec
+from common.sim.tasks import LiftHoldCriterion, criterion_for
 
 __all__ = ["LockstepResult", "run_task"]
 
@@ -66,15 +66,6 @@ class LockstepResult(NamedTuple):
     operator_phase: str
     sim_time_s: float
     operator_result: dict[str, Any]
-
-
-def _criterion(task: str) -> LiftHoldCriterion:
-    try:
-        spec = task_spec(task)
-    except KeyError:  # grasp_<object>: the same lift-and-hold criterion, as `teleop up` does
-        obj = task.removeprefix("grasp_")
-        spec = TaskSpec(task, (obj,), obj)
-    return LiftHoldCriterion(spec)
 
 
 def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
@@ -103,7 +94,7 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
     hand = default_hand()
     op = SimOperator(build_task(task, params, hand, lift_m=lift_m, hold_s=hold_s), params,
                      hand=hand)
-    crit = _criterion(task)
+    crit = criterion_for(task)
     view = RobotHandView()
 
     hm_cfg = HandMapperConfig()

@@ -54,11 +54,15 @@ TASKS: dict[str, TaskSpec] = {
 
 
 def task_spec(name: str) -> TaskSpec:
-    """The :class:`TaskSpec` called ``name``. Raises KeyError listing the known tasks."""
-    try:
+    """The :class:`TaskSpec` called ``name``: one of :data:`TASKS`, or ``grasp_<object>``
+    (lift and hold that one object, as ``grasp_bottle`` does). Raises KeyError listing the
+    known tasks."""
+    if name in TASKS:
         return TASKS[name]
-    except KeyError:
-        raise KeyError(f"unknown task {name!r}; tasks: {sorted(TASKS)}") from None
+    obj = name.removeprefix("grasp_")
+    if obj and obj != name:
+        return TaskSpec(name, (obj,), obj)
+    raise KeyError(f"unknown task {name!r}; tasks: {sorted(TASKS)} or grasp_<object>")
 
 
 class TaskResult(NamedTuple):
@@ -146,5 +150,5 @@ class LiftHoldCriterion:
 
 
 def criterion_for(task: str) -> LiftHoldCriterion:
-    """A fresh success criterion for ``task`` (a name of :data:`TASKS`)."""
+    """A fresh success criterion for ``task`` (a name :func:`task_spec` knows)."""
     return LiftHoldCriterion(task_spec(task))

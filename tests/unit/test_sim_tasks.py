@@ -66,3 +66,10 @@ def test_stack_needs_the_block_over_the_support():
 def test_unknown_task_lists_the_tasks():
     with pytest.raises(KeyError, match="grasp_bottle"):
         criterion_for("juggle")
+
+
+def test_grasp_of_any_object_is_its_lift_and_hold():
+    crit = criterion_for("grasp_wine_glass")
+    assert crit.spec.objects == ("wine_glass",) and crit.spec.target == "wine_glass"
+    with pytest.raises(KeyError, match="grasp_<object>"):
+        criterion_for("grasp_")
