@@ -209,11 +209,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     for mode in MODES:
         for grasp in ("precision", "power"):
             put(f"{mode}_{grasp}", [r for r in fig6 if r["mode"] == mode and r["grasp"] == grasp])
-    for mode in MODE_VARIANTS:  # sensitivity rows, apart from the paper's three methods
+    variant_cells = []  # sensitivity rows, apart from the paper's three methods
+    for mode in MODE_VARIANTS:
         for grasp in ("precision", "power"):
             cell = [r for r in fig6 if r["mode"] == mode and r["grasp"] == grasp]
             if cell:
                 put(f"{mode}_{grasp}", cell)
+                variant_cells.append(f"{mode}_{grasp}")
     per_object: dict = {}
     for r in fig6:
         e = per_object.setdefault(r["spec"], {}).setdefault(r["mode"], [0, 0])
@@ -269,7 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     image_errors = []
     if not args.no_images:
-        makers = [lambda: _charts(out_dir, report, MODES)]
+        chart_modes = MODES + tuple(m for m in MODE_VARIANTS if f"{m}_power" in variant_cells)
+        makers = [lambda: _charts(out_dir, report, chart_modes)]
         if args.figure == "all":
             makers += [lambda: [str(_fig5(out_dir))], lambda: [str(_snapshots(out_dir, groups))]]
         for make in makers:
@@ -282,7 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.markdown:
         from benchmarks.experiments.report import write_markdown
 
-        write_markdown(Path(args.markdown), report, MODES, GOALS)
+        write_markdown(Path(args.markdown), report, MODES, GOALS, variant_cells)
     if args.json:
         print(json.dumps(report))
     else:
@@ -339,9 +342,7 @@ def _charts(out_dir: Path, report: dict, modes: tuple[str, ...]) -> list[str]:
     paths = [bar_chart(out_dir / "experiments_fig6_grasp_success.png",
                        "Fig. 6 — grasp success by mapping method (95% Wilson CI)",
                        ["precision", "power"],
-                       {m: [cell(f"{m}_precision"), cell(f"{m}_power")] for m in modes
-                        + tuple(k.removesuffix("_power") for k in report["success_rate"]
-                                if k.startswith("hybrid_s1_") and k.endswith("_power"))},
+                       {m: [cell(f"{m}_precision"), cell(f"{m}_power")] for m in modes},
                        goal={"precision": 0.9, "power": 0.9})]
     keys = ["rigid", "stack", "nonrigid", "nonrigid_without_feedback"]
     labels = ["rigid (loop)", "stack (loop)", "non-rigid\n(feedback)", "non-rigid\n(no feedback)"]

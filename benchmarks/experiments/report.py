@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 
@@ -24,9 +25,11 @@ def _row(report: dict, key: str, label: str, goal: float | None = None) -> str:
             f"| {verdict} |")
 
 
-def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict) -> Path:
+def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict,
+                   variant_cells: Sequence[str] = ()) -> Path:
     """Rewrite the results section of ``docs/experiments.md`` (between the markers) or the
-    whole file when it has none."""
+    whole file when it has none. ``variant_cells``: report keys of the sensitivity variants
+    (``common.sim.grasp_trials.MODE_VARIANTS``) that were run, tabled apart."""
     lines = ["<!-- results:start (written by `teleop bench experiments`) -->", "",
              f"Run: {'quick' if report['quick'] else 'full'}, {report['n_trials']} trials, "
              f"{report['elapsed_s']:.0f} s.", "",
@@ -36,12 +39,11 @@ def write_markdown(path: Path, report: dict, modes: tuple[str, ...], goals: dict
         for g in ("precision", "power"):
             key = f"{m}_{g}"
             lines.append(_row(report, key, f"{m} / {g}", goals.get(key)))
-    variants = [k for k in report["success_rate"] if k.startswith("hybrid_s1_")]
-    if variants:
+    if variant_cells:
         lines += ["", "Sensitivity (not one of the paper's methods): hybrid with eq 2's S1 "
                   "pinch projection starting at 15 mm instead of the mapping file's value:", "",
                   "| cell | success | n | 95 % CI (Wilson) | | |", "|---|---|---|---|---|---|"]
-        lines += [_row(report, k, k) for k in variants]
+        lines += [_row(report, k, k) for k in variant_cells]
     lines += ["", "Hybrid minus baseline [percentage points]:", "",
               "| baseline | precision | power |", "|---|---|---|"]
     adv = report["hybrid_advantage_pp"]

@@ -100,9 +100,10 @@ def test_open_hand_lifts_nothing_but_a_closed_grasp_lifts_and_holds():
 def test_quick_bench_prints_one_json_object_with_the_schema(tmp_path, capsys):
     from benchmarks.experiments import main
 
-    md = tmp_path / "experiments.md"
+    md, raw = tmp_path / "experiments.md", tmp_path / "raw.json"
     rc = main(["--quick", "--figure", "6", "--objects", "red_block", "--no-images",
-               "--no-progress", "--jobs", "1", "--markdown", str(md), "--json"])
+               "--no-progress", "--jobs", "1", "--markdown", str(md), "--json",
+               "--raw", str(raw)])
     assert rc == 0
     report = json.loads(capsys.readouterr().out)
     for key in ("hybrid_precision", "hybrid_power", "direct_joint_precision",
@@ -117,3 +118,19 @@ def test_quick_bench_prints_one_json_object_with_the_schema(tmp_path, capsys):
     lo, hi = report["ci95"]["hybrid_precision"]
     assert 0.0 <= lo <= report["success_rate"]["hybrid_precision"] <= hi <= 1.0
     assert "| hybrid / precision |" in md.read_text()
+    assert "Sensitivity" not in md.read_text()
+
+    # The saved trials rebuild the same report, and a sensitivity variant's rows (from
+    # MODE_VARIANTS) are tabled apart from the paper's methods.
+    saved = json.loads(raw.read_text())
+    precision = next(r for r in saved["results"] if r["grasp"] == "precision")
+    variant = {**precision, "mode": "hybrid_s1_15mm"}
+    raw.write_text(json.dumps({**saved, "results": saved["results"] + [variant]}))
+    assert main(["--quick", "--figure", "6", "--objects", "red_block", "--no-images",
+                 "--no-progress", "--markdown", str(md), "--json", "--from-raw",
+                 str(raw)]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["success_rate"]["hybrid_precision"] == report["success_rate"][
+        "hybrid_precision"]
+    assert again["trials"]["hybrid_s1_15mm_precision"] == 1
+    assert "| hybrid_s1_15mm_precision |" in md.read_text().split("Sensitivity")[1]
