@@ -206,7 +206,7 @@ def _measure(args: argparse.Namespace) -> dict:
     from common.config import ZenohConfig
     from common.force import ForceLawParams, inverse_force_law_n
     from common.messages import FingertipForce
-    from common.runtime import realtime_allowed, use_realtime_priority
+    from common.runtime import granted_realtime_priority, use_realtime_priority
     from common.transport import open_session
     from common.transport.local import local_mesh
 
@@ -230,7 +230,7 @@ def _measure(args: argparse.Namespace) -> dict:
 
     raw_port = args.base_port + RAW_ECHO_PORT_OFFSET
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="bench-force-"))
-    priority = args.realtime_priority if realtime_allowed(max(1, args.realtime_priority)) else 0
+    priority = granted_realtime_priority(args.realtime_priority)
     if priority:  # this process publishes like the robot driver would: same scheduling
         use_realtime_priority(priority)
     service_sets = [f"zenoh.local_base_port={args.base_port}", f"realtime_priority={priority}"]

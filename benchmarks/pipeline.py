@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from common.runtime import realtime_allowed
+from common.runtime import granted_realtime_priority
 from services.up import STACK_SERVICES, Monitor, Stack, free_base_port
 
 GOAL_E2E_P99_MS = 5.0  # issue 7: e2e p99 ≤ 5 ms at 100 Hz on a 2-core machine
@@ -112,7 +112,7 @@ def run(argv: Sequence[str] | None = None) -> dict:
                         "scheduler is measured too, for comparison")
     args = p.parse_args(argv)
     rates = [float(r) for r in args.rates.split(",") if r]
-    priority = args.realtime_priority if realtime_allowed(max(1, args.realtime_priority)) else 0
+    priority = granted_realtime_priority(args.realtime_priority)
     runs = [measure(r, args.duration, args.warmup_timeout, f"{args.rig}r{int(r)}", args.log_dir,
                     priority) for r in rates]
     normal = None

@@ -231,7 +231,9 @@ def _build_codec(cls: type) -> _Codec:
     env["WireFloats"] = WireFloats
     env["sqrt"] = math.sqrt
     for i, (name, spec) in enumerate(specs):
-        env[f"check{i}"] = _missing_or(mtype, name, _checker(mtype, name, spec))
+        check = _checker(mtype, name, spec)
+        env[f"check{i}"] = check  # for a value known to be present
+        env[f"slow{i}"] = _missing_or(mtype, name, check)  # a fast test's fallback
         if spec.kind == "vec":
             slot = cls.__dict__[name]
             if not isinstance(slot, _ArrayField):  # install once, over the dataclass's slot
@@ -248,10 +250,12 @@ def _build_codec(cls: type) -> _Codec:
             continue
         test = _fast_test(f"x{i}", spec, env, i)
         if test is None:
+            dec.append(f"    if x{i} is MISSING:")
+            dec.append(f"        raise MessageError({mtype!r}, {name!r}, 'missing')")
             dec.append(f"    x{i} = check{i}(x{i})")
         else:
             dec.append(f"    if not ({test}):")
-            dec.append(f"        x{i} = check{i}(x{i})")
+            dec.append(f"        x{i} = slow{i}(x{i})")
     items = ", ".join(f"{name!r}: a{i}" for i, (name, _) in enumerate(specs))
     enc.append(f"    return {{'v': VERSION, {items}}}")
     kwargs = ", ".join(f"{name}=x{i}" for i, (name, _) in enumerate(specs))
@@ -312,9 +316,9 @@ def _quat_fast_lines(var: str, i: int) -> list[str]:
             f"            <= {QUAT_NORM_TOLERANCE!r}):",
             f"        {var} = WireFloats({var})",
             "    else:",
-            f"        {var} = check{i}({var})",
+            f"        {var} = slow{i}({var})",
             "else:",
-            f"    {var} = check{i}({var})"]
+            f"    {var} = slow{i}({var})"]
 
 
 def _encode_lines(var: str, spec: Spec, env: dict[str, Any], i: int) -> list[str]:

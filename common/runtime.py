@@ -137,14 +137,17 @@ def use_realtime_priority(priority: int) -> bool:
     return True
 
 
-def realtime_allowed(priority: int = 1) -> bool:
-    """Whether this process may use SCHED_FIFO at ``priority`` (tried, then undone)."""
+def granted_realtime_priority(priority: int) -> int:
+    """``priority`` if this process may use SCHED_FIFO at it (tried, then undone), else 0
+    (also for ``priority`` 0): what a benchmark can ask its processes for."""
+    if priority <= 0:
+        return 0
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (PermissionError, AttributeError, OSError):
-        return False
+        return 0
     os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    return True
+    return priority
 
 
 def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.Event) -> None:

@@ -50,10 +50,10 @@ def _tool_session(args: argparse.Namespace):
         overrides = list(args.set)
         if args.connect:
             overrides.append("zenoh.connect=[" + ", ".join(f'"{c}"' for c in args.connect) + "]")
-        cfg = load_config("cli", args.config, overrides).zenoh
+        tool_cfg = load_config("cli", args.config, overrides)
         if args.rig_from_config:
-            args.rig = load_config("cli", args.config, overrides).rig
-        return open_session(cfg, None)
+            args.rig = tool_cfg.rig
+        return open_session(tool_cfg.zenoh, None)
     cfg = ZenohConfig(mode=args.mode, connect=args.connect or [], listen=[],
                       local_base_port=args.base_port)
     return open_session(cfg, None)

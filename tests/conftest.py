@@ -11,14 +11,9 @@ from collections.abc import Iterator, Sequence
 
 import pytest
 
-from common.transport.local import free_loopback_port
+from common.transport.local import free_loopback_port as free_port  # noqa: F401 (tests use it)
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-
-
-def free_port() -> int:
-    """A free TCP port on loopback."""
-    return free_loopback_port()
 
 
 class Processes:

@@ -100,13 +100,13 @@ class Subscriber(Generic[M]):
         self._logged: set[str] = set()
         # hot-path handles: only this subscriber's receive thread writes them
         self._received: Counter = metrics.counter(f"{name}.received")
-        self._conflated: Counter = metrics.counter(f"{name}.conflated")
         self._age_ms = metrics.window(f"{name}.age")
         self._pending: tuple[M, float] | None = None
         self._wake = threading.Condition()
         self._closed = False
         self._worker: threading.Thread | None = None
         if conflate and handler is not None:
+            self._conflated: Counter = metrics.counter(f"{name}.conflated")
             self._worker = threading.Thread(target=self._work, name=f"conflate:{key}",
                                             daemon=True)
             self._worker.start()

@@ -18,11 +18,11 @@ from services.up import free_base_port
 pytestmark = pytest.mark.integration
 
 
-def _capture(rig, port, *extra):
+def _capture(rig, port, *extra, env=None):
     return subprocess.Popen(
         [sys.executable, "-m", "services.capture", "--rig", rig,
          "--set", f"zenoh.local_base_port={port}", "--log-level", "warning", *extra],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
 
 
 def _record(rig, port, out, duration_s):
@@ -40,6 +40,13 @@ def _stop(proc):
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
+
+
+def _finish(rec, cap):
+    """Ctrl-C the recorder (it closes the file cleanly), then stop the capture."""
+    rec.send_signal(signal.SIGINT)
+    rec.wait(30)
+    _stop(cap)
 
 
 def _decoded(path, key, cls):
@@ -67,9 +74,7 @@ def sim_session(tmp_path):
         _wait_for_messages(out)  # capture is up and flowing
         time.sleep(3.0)
     finally:
-        rec.send_signal(signal.SIGINT)  # Ctrl-C: the recorder closes the file cleanly
-        rec.wait(30)
-        _stop(cap)
+        _finish(rec, cap)
     return rig, port, out
 
 
@@ -107,9 +112,7 @@ def test_replay_plays_a_session_at_recorded_timing(sim_session, tmp_path):
                 break
         time.sleep(0.5)
     finally:
-        rec.send_signal(signal.SIGINT)
-        rec.wait(30)
-        _stop(cap)
+        _finish(rec, cap)
     replayed = _decoded(out, "operator/glove", GloveSample)
     assert len(replayed) >= len(original) - 2
     # same readings, in order
@@ -166,19 +169,14 @@ def test_a_lab_device_registered_from_its_own_module_is_published(tmp_path):
     rig, port = f"lab{os.getpid()}", free_base_port()
     out = tmp_path / "lab.dxt"
     env = dict(os.environ, PYTHONPATH=f"{tmp_path}:{os.environ.get('PYTHONPATH', '')}")
-    cap = subprocess.Popen(
-        [sys.executable, "-m", "services.capture", "--rig", rig,
-         "--set", f"zenoh.local_base_port={port}", "--set", 'device_module="mylab_glove"',
-         "--set", 'backend="const_glove"', "--set", "device.level=777.0"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    cap = _capture(rig, port, "--set", 'device_module="mylab_glove"',
+                   "--set", 'backend="const_glove"', "--set", "device.level=777.0", env=env)
     rec = _record(rig, port, out, 60.0)
     try:
         _wait_for_messages(out)
         time.sleep(1.0)
     finally:
-        rec.send_signal(signal.SIGINT)
-        rec.wait(30)
-        _stop(cap)
+        _finish(rec, cap)
     glove = _decoded(out, "operator/glove", GloveSample)
     assert len(glove) > 50
     assert all(np.all(m.fibres == 777.0) for _, m in glove)  # the device's config reached it

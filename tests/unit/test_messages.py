@@ -101,11 +101,16 @@ def test_each_rejection_class_names_field_and_reason(changes, field, reason):
     assert field in str(info.value)
 
 
-def test_missing_field_is_named():
-    d = _imu_dict()
-    del d["forearm_quat"]
-    with pytest.raises(MessageError, match="forearm_quat: missing"):
-        ImuSample.decode(msgpack.packb(d))
+@pytest.mark.parametrize(("cls", "field"), [
+    (ImuSample, "forearm_quat"),  # a quaternion
+    (ArmTarget, "q_rad"),  # any other vector
+    (ArmTarget, "seq"),  # a scalar
+])
+def test_missing_field_is_named(cls, field):
+    d = cls().stamped(1).to_dict()
+    del d[field]
+    with pytest.raises(MessageError, match=f"{field}: missing"):
+        cls.decode(msgpack.packb(d))
 
 
 def test_out_of_range_feedback_force_is_rejected():
