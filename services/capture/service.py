@@ -74,7 +74,7 @@ class CaptureService(Service):
                     pub.put(msg)
 
             def listened() -> bool:
-                return _has_subscriber(self.glove_pub) or _has_subscriber(self.imu_pub)
+                return self.glove_pub.has_subscribers() or self.imu_pub.has_subscribers()
 
             self.replayer = Replayer(cfg.replay_file, publish, cfg.replay_speed, cfg.replay_loop,
                                      ready=listened)
@@ -197,11 +197,6 @@ def _done(replies: list[ControlReply]) -> bool:
     """True if some service did the action: an ok reply that is not a "nothing to …" one
     (control/calibrate is served by both mappers; each answers for its own part only)."""
     return any(r.ok and "nothing to" not in r.message for r in replies)
-
-
-def _has_subscriber(pub) -> bool:
-    """True if a subscriber matches the publisher's key (zenoh matching status)."""
-    return pub.has_subscribers()
 
 
 def _next_due(prev_due_s: float, now_s: float, rate_hz: float) -> float:
