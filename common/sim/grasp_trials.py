@@ -237,7 +237,9 @@ def power_skin_clearance_m(hand: HandModel, diameter_m: float) -> float:
     return float(dist.min()) - 0.5 * FINGER_THICKNESS_M
 
 
-_CONTACT_CACHE: dict[tuple[int, float], float] = {}
+# (id(hand), diameter) -> (hand, contact diameter [m]); the hand is kept so that its id
+# cannot be reused by another HandModel while the entry lives (HandModel is not hashable).
+_CONTACT_CACHE: dict[tuple[int, float], tuple[HandModel, float]] = {}
 
 
 def power_contact_diameter_m(hand: HandModel, object_diameter_m: float) -> float:
@@ -252,8 +254,8 @@ def power_contact_diameter_m(hand: HandModel, object_diameter_m: float) -> float
                 hi = mid
             else:
                 lo = mid
-        _CONTACT_CACHE[key] = hi
-    return _CONTACT_CACHE[key]
+        _CONTACT_CACHE[key] = (hand, hi)
+    return _CONTACT_CACHE[key][1]
 
 
 def _final_pose(hand: HandModel, spec: GraspSpec, alpha: float = 1.5) -> np.ndarray:
@@ -261,7 +263,6 @@ def _final_pose(hand: HandModel, spec: GraspSpec, alpha: float = 1.5) -> np.ndar
         d_contact = power_contact_diameter_m(hand, spec.width_m / alpha)
         return hand.power_grasp(max(0.005, d_contact - spec.squeeze_m))
     return hand.pose(spec.human_pose)
-
 
 
 def _start_pose(hand: HandModel, spec: GraspSpec, cfg: TrialConfig) -> np.ndarray:
