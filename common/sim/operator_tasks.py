@@ -328,15 +328,15 @@ class CloseHand(Step):
 
 
 class FeelGrip(Step):
-    """Before lifting, wait until the grip feels right: ``fingers`` fingers pressing (felt
-    force ≥ the threshold), and the thumb too if ``thumb`` — the robot's fingers lag the
-    glove. Goes on after ``timeout_s`` anyway (without force feedback there is nothing to
-    feel)."""
+    """Before lifting, wait until the grip feels right: ``fingers`` fingers (not counting the
+    thumb, which the side power grasp lays alongside the object) pressing for ``settle_s``
+    (felt force ≥ the threshold) — the robot's fingers lag the glove. Goes on after
+    ``timeout_s`` anyway (without force feedback there is nothing to feel)."""
 
-    def __init__(self, name: str, fingers: int = 2, timeout_s: float = 3.0,
-                 settle_s: float = 0.3, thumb: bool = True) -> None:
+    def __init__(self, name: str, fingers: int = 3, timeout_s: float = 3.0,
+                 settle_s: float = 0.3) -> None:
         super().__init__(name, timeout_s)
-        self.fingers, self.settle_s, self.thumb = fingers, settle_s, thumb
+        self.fingers, self.settle_s = fingers, settle_s
         self._since: float | None = None
 
     def start(self, op: SimOperator, obs: Observation) -> None:
@@ -345,7 +345,7 @@ class FeelGrip(Step):
 
     def update(self, op: SimOperator, obs: Observation, dt: float) -> bool | None:
         felt = np.asarray(obs.felt_force_n) >= op.params.force_threshold_n
-        if (felt[0] or not self.thumb) and int(felt[1:].sum()) >= self.fingers:
+        if int(felt[1:].sum()) >= self.fingers:
             self._since = obs.t_s if self._since is None else self._since
             if obs.t_s - self._since >= self.settle_s:
                 return True
@@ -551,7 +551,7 @@ def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float)
         Reach("reach", _grasp_point(name, 0.0, lead_m=0.045, frame_fn=frame), tol_m=0.01,
               settle_s=0.4, timeout_s=15.0, speed_scale=0.4),
         CloseHand("grasp", grasp, duration_s=1.8),
-        FeelGrip("feel_grip", fingers=3, thumb=False),
+        FeelGrip("feel_grip", fingers=3),
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
         Hold("hold", hold_s),
     ]

@@ -262,3 +262,25 @@ def test_side_power_grasp_lays_the_thumb_along_and_stays_clear_of_the_pinch_proj
         thumb = kp[TIP_KEYPOINTS["thumb"]]
         for finger in ("index", "middle", "ring", "little"):
             assert np.linalg.norm(kp[TIP_KEYPOINTS[finger]] - thumb) > enter_m + 0.02
+
+
+def test_feel_grip_waits_for_three_fingers_pressing_then_goes_on_by_timeout():
+    from common.sim.operator_tasks import FeelGrip
+
+    op = SimOperator(build_task("grasp_bottle", OperatorParams(), default_hand()),
+                     OperatorParams(), hand=default_hand())
+    press = 2.0 * op.params.force_threshold_n
+
+    def run(felt: np.ndarray, until_s: float) -> float | None:
+        step = FeelGrip("feel_grip", timeout_s=3.0, settle_s=0.3)
+        step.start(op, Observation(t_s=0.0))
+        for t in np.arange(DT, until_s, DT):
+            if step.update(op, Observation(t_s=float(t), felt_force_n=felt), DT):
+                return float(t)
+        return None
+
+    # two fingers and the thumb are not enough: only the timeout ends the step
+    assert run(np.array([press, press, press, 0.0, 0.0]), 2.9) is None
+    assert run(np.array([press, press, press, 0.0, 0.0]), 3.2) == pytest.approx(3.0, abs=0.02)
+    # three fingers (the thumb lies alongside, unfelt) pressing for settle_s
+    assert run(np.array([0.0, press, press, press, 0.0]), 3.2) == pytest.approx(0.31, abs=0.02)
