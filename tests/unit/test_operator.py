@@ -284,3 +284,29 @@ def test_feel_grip_waits_for_three_fingers_pressing_then_goes_on_by_timeout():
     assert run(np.array([press, press, press, 0.0, 0.0]), 3.2) == pytest.approx(3.0, abs=0.02)
     # three fingers (the thumb lies alongside, unfelt) pressing for settle_s
     assert run(np.array([0.0, press, press, press, 0.0]), 3.2) == pytest.approx(0.31, abs=0.02)
+
+
+@pytest.mark.parametrize(("mode", "reason", "actions"), [
+    ("hold", "arm: target late", ["arm"]),
+    ("estop", "watchdog: no arm command for 0.5 s", ["reset", "arm"]),
+    ("estop", "control/estop: pressed", []),
+])
+def test_operator_rearms_a_stalled_robot_but_not_a_pressed_estop(mode, reason, actions):
+    op = SimOperator(build_task("grasp_bottle", OperatorParams(), default_hand()),
+                     OperatorParams(), hand=default_hand())
+    for t in np.arange(0.0, 0.5, DT):  # stopped for 0.5 s: past the operator's 0.3 s
+        op._watch_robot(Observation(t_s=float(t), robot_mode=mode, robot_reason=reason))
+    assert [ev.action for ev in op.events] == actions
+
+
+def test_sim_capture_device_moves_the_operator_at_its_motion_rate_and_resamples_between():
+    from services.capture.devices import SimOperatorConfig, SimOperatorDevice
+
+    dev = SimOperatorDevice(SimOperatorConfig(motion_rate_hz=50.0))
+    ticks = []
+    tick = dev.operator.tick
+    dev.operator.tick = lambda obs: ticks.append(obs.t_s) or tick(obs)
+    readings = [dev.read(100.0 + k * DT) for k in range(20)]  # a 100 Hz capture for 0.2 s
+    assert ticks == pytest.approx(np.arange(0.0, 0.2, 0.02))  # every other read moves it
+    # the reads in between are fresh device samples (new glove noise), not copies
+    assert not np.array_equal(readings[0].glove_fibres, readings[1].glove_fibres)
