@@ -60,13 +60,9 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
 
 def task_objects(task: str) -> list[str]:
     """Scene objects the robot driver needs for ``task``."""
-    from common.sim.tasks import TASKS
+    from common.sim.tasks import task_spec
 
-    if task in TASKS:
-        return list(TASKS[task].objects)
-    if task.startswith("grasp_"):
-        return [task.removeprefix("grasp_")]
-    raise KeyError(f"unknown task {task!r}; tasks: {sorted(TASKS)} or grasp_<object>")
+    return list(task_spec(task).objects)
 
 
 def free_base_port(count: int = len(STACK_SERVICES) + 1) -> int:
@@ -199,14 +195,9 @@ class Monitor:
         self.state_count = 0
         self._last_src_ns = 0
         if task is not None:
-            from common.sim.tasks import LiftHoldCriterion, TaskSpec, task_spec
+            from common.sim.tasks import criterion_for
 
-            try:
-                spec = task_spec(task)
-            except KeyError:  # grasp_<object>: the same lift-and-hold criterion
-                obj = task.removeprefix("grasp_")
-                spec = TaskSpec(task, (obj,), obj)
-            self.criterion = LiftHoldCriterion(spec)
+            self.criterion = criterion_for(task)
         prefix = f"teleop/{rig}/"
         self._subs = [
             self.session.declare_subscriber(prefix + "robot/state", self._on_state),
