@@ -60,6 +60,9 @@ ENTRYPOINT ["teleop"]
 CMD ["--help"]
 COPY --from=deps /opt/teleop /opt/teleop
 COPY --from=src /src /src
+# The last step compiles the hand mappers' numba kernels into the image (numba's cache sits
+# beside them), so a hand_mapper container does not spend seconds compiling at every start.
 RUN pip install --no-index --no-deps --no-build-isolation /src \
     && rm -rf /src \
-    && python3 -c 'import common.config, services'
+    && python3 -c 'import common.config, services' \
+    && python3 -c 'from common.mapping.hand.mapper import create_mapper; [create_mapper("casia", m) for m in ("hybrid", "direct_cartesian")]'

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from common.mapping.hand import kernels
 from common.mapping.hand.config import CollisionConfig
 from common.mapping.hand.errors import MappingConfigError
 from common.mapping.hand.kinematics import PointSpec
@@ -26,8 +27,6 @@ from common.mapping.hand.kinematics import clip_ufunc as _clip
 # Rows of M = L @ [p1, q1, p2, q2]: d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2.
 _L = np.array([[-1.0, 1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 1.0], [1.0, 0.0, -1.0, 0.0]])
 _TINY = 1e-12
-# (a x b) = a_yzx b_zxy - a_zxy b_yzx: both products in one multiply of two 6-column takes.
-_CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
 
 
 def capsule_points(cfg: CollisionConfig) -> list[PointSpec]:
@@ -148,7 +147,8 @@ class CapsuleCollision:
         # Every pair's value and Jacobian at the last ``evaluate`` (preallocated).
         self.value = np.zeros(n)
         self.jac_q = np.zeros((n, nv))
-        self._line = np.zeros((n, 6))  # (u, c1 x u) per pair
+        self._ends = self._ends_flat.reshape(4, n)
+        self._no_jacobian = np.zeros((6, nv), order="F")  # placeholder J (value only)
         self.evaluations = 0  # calls of ``evaluate``: tells a caller its values are current
         # Active set of the current frame (set by ``begin_frame``).
         self.n_active = 0
@@ -166,19 +166,11 @@ class CapsuleCollision:
         where u = (c1 - c2) / dist (c2 x u = c1 x u: one line, one matmul for all pairs).
         """
         self.evaluations += 1
-        X = P[self._ends_flat].reshape(4, self.n_pairs, 3)
-        dist, diff, _, _, c1 = segment_distances(X)
-        np.subtract(self._safe_m, dist, out=self.value)
-        if J_world is None:
-            return
-        # line = (diff, c1 x diff) / dist: the three cross components in one multiply.
-        line = self._line
-        line[:, :3] = diff
-        prod = c1[:, _CROSS_A] * diff[:, _CROSS_B]
-        np.subtract(prod[:, :3], prod[:, 3:], out=line[:, 3:])
-        line /= np.maximum(dist, _TINY)[:, None]
-        np.dot(line, J_world, out=self.jac_q)
-        self.jac_q *= self._jac_sign
+        # Compiled: segment_distances (the reference) per pair, then the line against J.
+        with_jacobian = J_world is not None
+        kernels.capsule_clearances(P, self._ends, self._safe_m, self._jac_sign,
+                                   J_world if with_jacobian else self._no_jacobian,
+                                   with_jacobian, self.value, self.jac_q)
 
     def begin_frame(self, pinching: np.ndarray) -> int:
         """Pick this frame's constraints: the pairs whose clearance at the last ``evaluate``

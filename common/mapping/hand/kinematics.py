@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from common.mapping.hand import kernels
 from common.mapping.hand.errors import MappingConfigError
 
 # The clip ufunc itself: np.clip's Python wrapper costs more than the clipping (hot paths).
@@ -205,6 +206,9 @@ class HandKinematics:
                 if jid > 0:
                     self.support_mask[k, self.model.joints[jid].idx_v] = 1.0
         self.data = self.model.createData()
+        # World-frame joint Jacobian (6, nv), rows 0-2 linear, 3-5 angular: a view into
+        # data.J, which Pinocchio fills in place (reading the property costs a wrapper each).
+        self.J = self.data.J
         self._frame_ids_arr = np.asarray(self._frame_ids, dtype=int)
         self._oMf_translation = _frame_translation_view(self.model, self.data)
         self.n_points = len(points)
@@ -253,7 +257,8 @@ class HandKinematics:
 
         The returned array is an internal buffer, overwritten by the next call.
         """
-        q = self.expand(u_rad)
+        q = self.q_rad
+        kernels.expand(self.B, u_rad, self.c_rad, q)
         if with_jacobian:
             pin.computeJointJacobians(self.model, self.data, q)
         else:

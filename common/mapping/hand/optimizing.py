@@ -14,6 +14,7 @@ import time
 import nlopt
 import numpy as np
 
+from common.mapping.hand import kernels
 from common.mapping.hand.collision import CapsuleCollision, capsule_points
 from common.mapping.hand.config import HandMappingConfig
 from common.mapping.hand.errors import MappingConfigError
@@ -73,11 +74,10 @@ class OptimizingMapper(HandMapper):
             if capsule_point_index else None)
         self._s1_mask = group.kind == S1
         self._Q = np.zeros((K, K))
-        self._A2T = 2.0 * self._incidence.T
         self._b = np.zeros((K, 3))
-        self._QP = np.zeros((K, 3))
         self._c0 = 0.0
-        self._w2_sum = 0.0
+        self._F = np.zeros((K, 3))  # the cost's gradient over the point positions
+        self._gq = np.zeros(kin.model.nv)  # ... and over q
         w = cfg.weights
         self._w3 = w.w3
         self._BtB = kin.B.T @ kin.B
@@ -96,6 +96,8 @@ class OptimizingMapper(HandMapper):
         self._n_groups = len(s1_fingers)
         self._term_target = np.zeros(len(term_entries))
         self._has_term = len(term_entries) > 0
+        self._term_w = np.zeros(len(term_entries))  # IRLS weights at the last evaluation
+        self._norms = np.zeros(self._n_groups)
         # Preallocated per-frame state.
         self._u_prev = kin.free_from_q(self._q_last).copy()
         self._best_u = self._u_prev.copy()
@@ -136,7 +138,6 @@ class OptimizingMapper(HandMapper):
         self._lin_u = np.zeros(kin.nu)
         # The u (bytes) and the evaluation count of the collision's current all-pair values.
         self._col_u, self._col_n = b"", -1
-        self._lin_du = np.zeros(kin.nu)
         self._min_resolve_evals = 3
         self._hold_viol_m = (0.5 * cfg.collision.margin_m if cfg.collision is not None
                              else np.inf)
@@ -200,39 +201,25 @@ class OptimizingMapper(HandMapper):
         """
         kin = self.kin
         P = kin.update(u)
-        F = kin.force_m
-        np.dot(self._Q, P, out=self._QP)
-        np.subtract(self._QP, self._b, out=F)
-        np.subtract(F, self._b, out=self._QP)
-        cost = 0.5 * float(np.vdot(P, self._QP)) + self._c0
-        du = u - self._u_prev
-        BtB_du = self._BtB @ du
-        cost += self._w3 * float(du @ BtB_du)
-        gq = kin.force_grad_to_q()
-        if self._has_term:
-            e = kin.q_rad[self._term_q] - self._term_target
-            nrm = np.sqrt(np.bincount(self._term_group, e * e, minlength=self._n_groups)
-                          + self._delta * self._delta)
-            w2 = self.targets.w2_s1
-            cost += float(w2 @ nrm) - self._delta * self._w2_sum
-            self._term_w = (w2 / nrm)[self._term_group]  # IRLS weight, for the preconditioner
-            gq[self._term_q] += self._term_w * e
-        g = self._cache_g
-        np.dot(gq, kin.B, out=g)
-        g += (2.0 * self._w3) * BtB_du
+        J = kin.J
+        # One compiled call: vector terms, smoothness, joint term (IRLS weights kept in
+        # _term_w for the preconditioner) and the gradient over u into _cache_g.
+        cost = kernels.hybrid_cost_grad(
+            u, self._u_prev, kin.q_rad, P, J, kin.support_mask, kin.B, self._BtB, self._Q,
+            self._b, self._c0, self._w3, self._term_q, self._term_target, self._term_group,
+            self.targets.w2_s1, self._delta, self._F, self._gq, self._norms, self._term_w,
+            self._cache_g)
         viol = 0.0
         col = self.collision
         exact = exact or select_pairs or not self._linearize
         evaluated = col is not None and (select_pairs or (exact and self._n_con > 0))
         if not evaluated and self._n_con:
-            np.subtract(u, self._lin_u, out=self._lin_du)
-            np.dot(self._con_jac_u, self._lin_du, out=self._con_val)
-            self._con_val += self._lin_val
-            viol = float(self._con_val.max())
+            viol = kernels.linearized_values(self._con_jac_u, u, self._lin_u, self._lin_val,
+                                             self._con_val)
         if evaluated:
             ub = u.tobytes()
             if not (ub == self._col_u and col.evaluations == self._col_n):
-                col.evaluate(P, kin.data.J)
+                col.evaluate(P, J)
                 self._col_u, self._col_n = ub, col.evaluations
             # else: the answer check (this frame's, before a re-run, or the last frame's,
             # before this first evaluation) left every pair's exact values at this u
@@ -262,13 +249,8 @@ class OptimizingMapper(HandMapper):
 
     def _set_quadratic(self) -> None:
         """Q, b, c0 of the vector terms for this frame's targets and weights."""
-        w, T = self.targets.w1, self.targets.target_m
-        wA = self._incidence * w[:, None]
-        np.dot(self._A2T, wA, out=self._Q)
-        wT = T * w[:, None]
-        np.dot(self._A2T, wT, out=self._b)
-        self._c0 = float(np.vdot(wT, T))
-        self._w2_sum = float(self.targets.w2_s1.sum()) if self._has_term else 0.0
+        self._c0 = kernels.vector_quadratic(self._incidence, self.targets.w1,
+                                            self.targets.target_m, self._Q, self._b)
 
     def _diag_hessian(self) -> np.ndarray:
         """Gauss-Newton diagonal of the cost's Hessian over u at the last evaluation."""
@@ -400,7 +382,7 @@ class OptimizingMapper(HandMapper):
                 if not self._best_has_value:  # linearised (or no constraint) at the answer
                     # Exact values and Jacobians of every pair at the answer, which is also
                     # the next frame's start: its first evaluation reuses them.
-                    col.evaluate(kin.update(u1), kin.data.J)
+                    col.evaluate(kin.update(u1), kin.J)
                     self._col_u, self._col_n = u1.tobytes(), col.evaluations
                     np.copyto(self._best_value, col.value)
                 added = col.extend(self._best_value)

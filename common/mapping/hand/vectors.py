@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.mapping.hand import kernels
 from common.mapping.hand.config import FINGERS, HandMappingConfig, PointConfig
 from common.mapping.hand.kinematics import PointSpec
 
@@ -108,10 +109,8 @@ class VectorTargets:
         # searchsorted(edges, d) (side left) counts the edges below d: 0, 1 or 2.
         self._eps_edges = np.array([min(w.eps1_m, w.eps2_m), w.eps2_m])  # as the if-chain
         self._lambda_by_band = np.array([w.lambda3, w.lambda2, w.lambda1])
-        # h = Hk @ keypoints: +1 at the task keypoint, -1 at the origin, one matmul a frame.
-        self._Hk = np.zeros((group.n, 21))
-        self._Hk[np.arange(group.n), group.human_task] += 1.0
-        self._Hk[np.arange(group.n), group.human_origin] -= 1.0
+        self._s1_index = np.flatnonzero(self.is_s1)
+        self.R_robot_human = np.ascontiguousarray(self.R_robot_human, dtype=np.float64)
         self.rotate = not np.allclose(self.R_robot_human, np.eye(3))
         self.projected = np.zeros(group.n, dtype=bool)
         # Outputs, preallocated.
@@ -125,17 +124,12 @@ class VectorTargets:
 
     def update(self, keypoints_m: np.ndarray) -> None:
         """Targets for one frame of 21 human keypoints (wrist frame) [m]."""
-        h = self._Hk @ keypoints_m
-        if self.rotate:
-            h = h @ self.R_robot_human.T
-        d = np.sqrt(np.einsum("ij,ij->i", h, h), out=self.human_dist_m)
         # Hysteresis: enter below enter_m, leave only above exit_m, so a pinch holds.
-        proj = self.projected
-        proj |= d < self.enter_m
-        proj &= d <= self.exit_m
-        scale = np.where(proj, self.eta_m / np.maximum(d, 1e-9), self.alpha)  # eq 2
-        np.multiply(h, scale[:, None], out=self.target_m)
-        np.copyto(self.w1, np.where(proj, self.mu_projected, self.mu_far))  # eq 3
         # eq 4: lambda1 beyond eps2, lambda2 beyond eps1, else lambda3 (one lookup).
-        band = np.searchsorted(self._eps_edges, d[self.is_s1])
-        self._lambda_by_band.take(band, out=self.w2_s1)
+        g = self.group
+        kernels.vector_targets(
+            np.ascontiguousarray(keypoints_m, dtype=np.float64), g.human_task,
+            g.human_origin, self.R_robot_human, self.rotate, self.enter_m, self.exit_m,
+            self.eta_m, self.alpha, self.mu_projected, self.mu_far, self._s1_index,
+            self._eps_edges, self._lambda_by_band, self.projected, self.target_m, self.w1,
+            self.human_dist_m, self.w2_s1)
