@@ -179,12 +179,9 @@ class CapsuleCollision:
         ``pinching``: per S1 vector, True where the thumb may touch that finger (the pinch).
         Returns the number of active pairs (constraints this frame).
         """
-        allowed = self._allowed
-        allowed[:] = True
-        pinch = self._pinch_pair[pinching]
-        allowed[pinch[pinch >= 0]] = False
-        near = allowed & (self.value > -self._broad_m)
-        self._active_mask = near
+        near = self._active_mask
+        kernels.select_near_pairs(self.value, self._broad_m, self._pinch_pair,
+                                  np.asarray(pinching, dtype=np.bool_), self._allowed, near)
         return self._set_active(near)
 
     def take_active(self, value: np.ndarray, jac_q: np.ndarray) -> float:

@@ -287,3 +287,38 @@ def vector_quadratic(incidence: np.ndarray, w: np.ndarray, T: np.ndarray, Q: np.
                 if am != 0.0:
                     Q[k, m] += s * am
     return c0
+
+
+@njit(cache=True)
+def bound_projected_gradient(g_u: np.ndarray, D: np.ndarray, u: np.ndarray,
+                             lower: np.ndarray, upper: np.ndarray, out: np.ndarray) -> float:
+    """The gradient over z = u / D with the components that push into a limit u sits on
+    set to zero, into ``out``; returns 0.5 |out|^2 (the decrease a Newton step in z would
+    bring with an identity Hessian)."""
+    half_sq = 0.0
+    for i in range(u.shape[0]):
+        gi = g_u[i] * D[i]
+        if (u[i] <= lower[i] and gi > 0.0) or (u[i] >= upper[i] and gi < 0.0):
+            gi = 0.0
+        out[i] = gi
+        half_sq += 0.5 * gi * gi
+    return half_sq
+
+
+@njit(cache=True)
+def select_near_pairs(value: np.ndarray, broad_m: float, pinch_pair: np.ndarray,
+                      pinching: np.ndarray, allowed: np.ndarray, near: np.ndarray) -> int:
+    """A frame's clearance constraints: every pair is ``allowed`` but the pinch pairs of
+    the S1 vectors that are ``pinching``; ``near`` = allowed and value > -broad_m (closer
+    than broad_m to its clearance). Returns the number of near pairs."""
+    for p in range(value.shape[0]):
+        allowed[p] = True
+    for k in range(pinch_pair.shape[0]):
+        if pinching[k] and pinch_pair[k] >= 0:
+            allowed[pinch_pair[k]] = False
+    n = 0
+    for p in range(value.shape[0]):
+        near[p] = allowed[p] and value[p] > -broad_m
+        if near[p]:
+            n += 1
+    return n

@@ -116,6 +116,7 @@ class OptimizingMapper(HandMapper):
         self._bounds_D: np.ndarray | None = None  # the D NLopt's bounds were set for
         self._cache_zb = b""  # the bytes of the cached z: a cheaper test than array_equal
         self._gz = np.zeros(kin.nu)
+        self._gz_free = np.zeros(kin.nu)  # _skip_converged's bound-projected gradient
         self._sw = np.zeros(3 * group.n)
         self._term_scatter = np.zeros(kin.nq)
         self._B2 = kin.B**2
@@ -314,11 +315,11 @@ class OptimizingMapper(HandMapper):
         """
         if self._n_con and float(self._con_val.max()) > self._con_tol:
             return False  # infeasible: no gradient test can pass it
-        g = self._cache_g * self._D
+        g = self._gz_free
         kin = self.kin
-        g[(u0 <= kin.u_lower_rad) & (g > 0.0)] = 0.0  # pushing into a limit it sits on
-        g[(u0 >= kin.u_upper_rad) & (g < 0.0)] = 0.0
-        if 0.5 * float(g @ g) < self._ftol_abs:
+        # The gradient in z, zero where it pushes into a limit u0 sits on.
+        if kernels.bound_projected_gradient(self._cache_g, self._D, u0, kin.u_lower_rad,
+                                            kin.u_upper_rad, g) < self._ftol_abs:
             return True  # converged without any constraint's help (multipliers 0)
         if not self._n_con:
             return False
