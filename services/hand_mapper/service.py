@@ -142,4 +142,7 @@ class HandMapperService(Service):
             "mapper.budget_hits": float(c.budget_hits),
             "mapper.rejected_inputs": float(c.rejected_inputs),
             "mapper.evals_per_frame": c.evals / max(c.frames, 1),
+            # SLSQP's own work (time in NLopt minus our callbacks), the floor of a frame
+            "mapper.slsqp_internal_ms_per_frame":
+                1e3 * (c.solver_s - c.callbacks_s) / max(c.frames, 1),
         }

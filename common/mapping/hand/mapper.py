@@ -32,6 +32,10 @@ class MapperCounters:
     budget_hits: int = 0  # frames stopped by the per-frame budget (time or max_evals)
     rejected_inputs: int = 0  # non-finite or wrongly shaped input, answered with the last q
     evals: int = 0
+    # Optimising modes: wall time inside NLopt's optimize calls, and the part of it spent in
+    # our objective/constraint callbacks [s]; the difference is SLSQP's own work.
+    solver_s: float = 0.0
+    callbacks_s: float = 0.0
     extra: dict = field(default_factory=dict)
 
 

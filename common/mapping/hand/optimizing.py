@@ -182,9 +182,11 @@ class OptimizingMapper(HandMapper):
         the same point: compute all of them once and answer the repeats from the cache."""
         zb = z.tobytes()
         if not (self._cache_valid and zb == self._cache_zb):
+            t0 = time.perf_counter()
             self._cache_zb = zb
             self._evaluate(z * self._D)
             np.multiply(self._cache_g, self._D, out=self._gz)
+            self.counters.callbacks_s += time.perf_counter() - t0
 
     def _evaluate(self, u: np.ndarray, select_pairs: bool = False, exact: bool = False) -> float:
         """Eq 1 cost at u [rad]; leaves its gradient over u in ``_cache_g`` and the active
@@ -289,6 +291,7 @@ class OptimizingMapper(HandMapper):
         z0 = u0 / D
         self._cache_zb = z0.tobytes()
         np.multiply(self._cache_g, D, out=self._gz)
+        t0 = time.perf_counter()
         try:
             opt.optimize(z0)
             code = opt.last_optimize_result()
@@ -303,6 +306,7 @@ class OptimizingMapper(HandMapper):
             self._count("slsqp_generic_failures")
         except (RuntimeError, ValueError):
             code = nlopt.FAILURE
+        self.counters.solver_s += time.perf_counter() - t0
         return code, opt.get_numevals()
 
     def _skip_converged(self, u0: np.ndarray) -> bool:
