@@ -8,18 +8,25 @@ derives from. Units: angles rad, lengths m, forces N, quaternions ``[w, x, y, z]
 Decoding validates types, lengths, finiteness, unit quaternions, ranges and the version;
 anything wrong raises :class:`MessageError`, which names the field and the reason. No
 other exception escapes :func:`decode`.
+
+Each class's schema also exists as a msgspec ``Struct`` (generated from the same field
+specs), so the common case, a valid message, is parsed and checked in C; any payload it
+refuses is decoded again by the Python checkers, which decide every rejection and its
+reason. Encoding goes through msgspec's encoder too (the bytes are the same msgpack).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, TypeVar
+from typing import Annotated, Any, ClassVar, Literal, TypeVar
 
 import msgpack
+import msgspec
 import numpy as np
 
 SCHEMA_VERSION = 1
@@ -119,12 +126,26 @@ class Message:
 
     def encode(self) -> bytes:
         """msgpack bytes of :meth:`to_dict`."""
-        return _packb(_codec_of(type(self)).to_dict(self))
+        return _pack(_codec_of(type(self)).to_dict(self))
 
     # -- decoding ---------------------------------------------------------------------
     @classmethod
     def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
         """Decode and validate ``payload``. Raises :class:`MessageError` and nothing else."""
+        codec = _codec_of(cls)
+        try:
+            wire = codec.parse(payload)
+        except Exception:  # msgspec refused it (or choked): the checkers say exactly why
+            return cls.decode_checked(payload)
+        return codec.from_wire(wire)
+
+    @classmethod
+    def decode_checked(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
+        """:meth:`decode` through the Python checkers alone (msgpack, then every field).
+
+        This path defines what is valid: :meth:`decode` answers the same for every payload,
+        only faster for valid ones. Raises :class:`MessageError` and nothing else.
+        """
         try:
             obj = msgpack.unpackb(payload, raw=False, strict_map_key=True)
         except Exception as exc:  # msgpack raises many types: fold them into one
@@ -146,6 +167,17 @@ class Message:
 
 _MISSING = object()
 _packb = msgpack.Packer(use_bin_type=True, autoreset=True).pack
+_msgspec_encode = msgspec.msgpack.Encoder().encode
+
+
+def _pack(obj: dict[str, Any]) -> bytes:
+    """msgpack bytes of a message map: msgspec's encoder (about 3x faster than msgpack's
+    for these maps, same bytes); msgpack's packer for what msgspec will not take as it is
+    (a numpy scalar in a ``map`` field), so what can be sent stays what it was."""
+    try:
+        return _msgspec_encode(obj)
+    except (TypeError, OverflowError):
+        return _packb(obj)
 _NUMBER_TYPES = frozenset((float, int))
 _FLOAT_ONLY = frozenset((float,))
 
@@ -187,10 +219,18 @@ class _ArrayField:
 
 @dataclass(frozen=True, slots=True)
 class _Codec:
-    """The two hot functions of one message class, generated once (see :func:`_build_codec`)."""
+    """The hot functions of one message class, generated once (see :func:`_build_codec`).
+
+    ``parse``: msgspec's decoder into the class's wire ``Struct`` (raises on anything the
+    struct's types and constraints refuse); ``from_wire``: the few rules msgspec cannot
+    express (unit quaternions, strides, map values), then the message; ``from_dict``: the
+    full Python checkers over a plain decoded map.
+    """
 
     to_dict: Callable[[Any], dict[str, Any]]
     from_dict: Callable[[Any], Any]
+    parse: Callable[[Any], Any]
+    from_wire: Callable[[Any], Any]
 
 
 _CODEC_CACHE: dict[type, _Codec] = {}
@@ -240,6 +280,7 @@ def _build_codec(cls: type) -> _Codec:
                 slot = _ArrayField(slot)
                 setattr(cls, name, slot)
             env[f"raw{i}"] = slot.slot.__get__  # the stored value, not converted
+            env[f"rawset{i}"] = slot.slot.__set__  # store without the descriptor's call
             enc.append(f"    a{i} = raw{i}(self)")
         else:
             enc.append(f"    a{i} = self.{name}")
@@ -260,8 +301,71 @@ def _build_codec(cls: type) -> _Codec:
     enc.append(f"    return {{'v': VERSION, {items}}}")
     kwargs = ", ".join(f"{name}=x{i}" for i, (name, _) in enumerate(specs))
     dec.append(f"    return cls({kwargs})")
-    exec(compile("\n".join(enc + [""] + dec), f"<codec {mtype}>", "exec"), env)  # noqa: S102
-    return _Codec(env["to_dict"], env["from_dict"])
+    # The message is built without its __init__ (the dataclass's, with a Python-level
+    # descriptor call per vector field, cost more than the parse itself): every field is
+    # set here, the vectors straight into their slots, and __post_init__ runs as it would.
+    env["new"] = object.__new__
+    wire = ["def from_wire(s):"]
+    for i, (name, spec) in enumerate(specs):
+        wire.extend(f"    {line}" for line in _from_wire_lines(f"x{i}", name, spec, i))
+    wire.append("    m = new(cls)")
+    for i, (name, spec) in enumerate(specs):
+        wire.append(f"    rawset{i}(m, x{i})" if spec.kind == "vec" else f"    m.{name} = x{i}")
+    if hasattr(cls, "__post_init__"):
+        wire.append("    m.__post_init__()")
+    wire.append("    return m")
+    source = "\n".join(enc + [""] + dec + [""] + wire)
+    exec(compile(source, f"<codec {mtype}>", "exec"), env)  # noqa: S102
+    struct = msgspec.defstruct(f"{mtype}Wire", [("v", Literal[cls.VERSION])]
+                               + [(name, _wire_type(spec)) for name, spec in specs], gc=False)
+    parse = msgspec.msgpack.Decoder(struct).decode
+    return _Codec(env["to_dict"], env["from_dict"], parse, env["from_wire"])
+
+
+_FLOAT_MAX = sys.float_info.max
+
+
+def _wire_type(spec: Spec) -> Any:
+    """The msgspec type of one field: what msgspec can check in C (types, lengths, bounds,
+    choices). A float always gets bounds, the finite range if none, as msgspec rejects NaN
+    and Inf only through a bound. Anything a field also needs goes in :func:`_from_wire_lines`.
+    """
+    kind = spec.kind
+    lo = -_FLOAT_MAX if spec.lo is None else float(spec.lo)
+    hi = _FLOAT_MAX if spec.hi is None else float(spec.hi)
+    if kind == "int":
+        return Annotated[int, msgspec.Meta(ge=spec.lo, le=spec.hi)]
+    if kind == "float":
+        return Annotated[float, msgspec.Meta(ge=lo, le=hi)]
+    if kind == "bool":
+        return bool
+    if kind == "str":
+        return str if spec.choices is None else Literal[spec.choices]
+    if kind == "vec":
+        element = Annotated[float, msgspec.Meta(ge=lo, le=hi)]
+        return Annotated[list[element], msgspec.Meta(min_length=spec.length,
+                                                     max_length=spec.length)]
+    if kind == "strs":
+        return list[str]
+    if kind == "map":
+        return dict[str, int | float | str | bool]
+    raise AssertionError(f"unknown spec kind {kind}")  # a programming error, not bad input
+
+
+def _from_wire_lines(var: str, name: str, spec: Spec, i: int) -> list[str]:
+    """Statements taking field ``name`` from a parsed wire struct ``s`` into ``var``, with
+    the checks msgspec could not do: each raises the field checker's :class:`MessageError`."""
+    lines = [f"{var} = s.{name}"]
+    if spec.kind == "vec":
+        if spec.quat and spec.length == 4:
+            lines.extend(_quat_fast_lines(var, i))
+        elif spec.quat or spec.length is None:  # several quaternions, a stride: the checker
+            lines.append(f"{var} = check{i}({var})")
+        else:  # length, element types and bounds are checked: keep it as it came
+            lines.append(f"{var} = WireFloats({var})")
+    elif spec.kind == "map":  # msgspec takes NaN and Inf as values of a map
+        lines.append(f"{var} = check{i}({var})")
+    return lines
 
 
 def _version_error(cls: type) -> Callable[[Any], None]:

@@ -206,3 +206,67 @@ def test_integer_elements_decode_to_float_arrays():
     q = ArmTarget.decode(msgpack.packb(d)).q_rad
     assert q.dtype == np.float64 and q.tolist() == [0.0, 1.0, 0, 0, 0, 0, 0, 0, 2.0]
     assert type(msgpack.unpackb(ArmTarget(q_rad=q).encode())["q_rad"][1]) is float
+
+
+def _outcome(decode, payload):
+    """What a decoder makes of ``payload``: the message's map and vector types, or the error."""
+    try:
+        msg = decode(payload)
+    except MessageError as exc:
+        return ("rejected", exc.field, exc.reason)
+    vec_types = {f.name: (type(getattr(msg, f.name)), getattr(msg, f.name).dtype)
+                 for f in dataclasses.fields(msg) if f.metadata["spec"].kind == "vec"}
+    return ("accepted", msg.to_dict(), vec_types)
+
+
+def _assert_decode_agrees_with_the_checkers(cls, payload):
+    assert _outcome(cls.decode, payload) == _outcome(cls.decode_checked, payload)
+
+
+_BAD_LEAVES = [math.nan, math.inf, -math.inf, 1e300, -1e300, -1, 2**64 - 1, True, 0.5, 7, "x",
+               b"x", None, [], {}, [math.nan], [1.0, 0.0, 0.0, 0.0], [1, 0, 0, 0], {"a": math.inf}]
+
+
+@pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_fast_decode_rejects_exactly_what_the_checkers_reject(cls):
+    # msgspec parses first; if it ever let through a value the field checker refuses (a NaN,
+    # a bound, a type), the two outcomes differ here
+    base = _example(cls).stamped(1).to_dict()
+    for key in base:
+        for leaf in _BAD_LEAVES:
+            for value in (leaf, [leaf] * len(base[key]) if isinstance(base[key], list) else leaf):
+                d = dict(base)
+                d[key] = value
+                _assert_decode_agrees_with_the_checkers(cls, msgpack.packb(d, use_bin_type=True))
+        d = dict(base)
+        del d[key]
+        _assert_decode_agrees_with_the_checkers(cls, msgpack.packb(d))
+
+
+def _map_with_duplicate(d: dict, key: str, first, last) -> bytes:
+    packer = msgpack.Packer(use_bin_type=True)
+    out = packer.pack_map_header(len(d) + 1)
+    for k, v in d.items():
+        out += packer.pack(k) + packer.pack(first if k == key else v)
+    return out + packer.pack(key) + packer.pack(last)
+
+
+@pytest.mark.parametrize(("first", "last"), [(1, 2), (-1, 2), (2, -1), (2.5, 3)])
+def test_a_repeated_key_decodes_as_the_checkers_decode_it(first, last):
+    d = ImuSample().stamped(1).to_dict()
+    _assert_decode_agrees_with_the_checkers(ImuSample, _map_with_duplicate(d, "seq", first, last))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(ALL_MESSAGES), st.data())
+def test_fuzzed_maps_decode_as_the_checkers_decode_them(cls, data):
+    d = _example(cls).stamped(1).to_dict()
+    key = data.draw(st.sampled_from(sorted(d)))
+    d[key] = data.draw(_values)
+    _assert_decode_agrees_with_the_checkers(cls, msgpack.packb(d, use_bin_type=True))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(ALL_MESSAGES), st.binary(max_size=300))
+def test_fuzzed_bytes_decode_as_the_checkers_decode_them(cls, payload):
+    _assert_decode_agrees_with_the_checkers(cls, payload)
