@@ -126,18 +126,13 @@ class Message:
 
     def encode(self) -> bytes:
         """msgpack bytes of :meth:`to_dict`."""
-        return _pack(_codec_of(type(self)).to_dict(self))
+        return _codec_of(type(self)).encode(self)
 
     # -- decoding ---------------------------------------------------------------------
     @classmethod
     def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
         """Decode and validate ``payload``. Raises :class:`MessageError` and nothing else."""
-        codec = _codec_of(cls)
-        try:
-            wire = codec.parse(payload)
-        except Exception:  # msgspec refused it (or choked): the checkers say exactly why
-            return cls.decode_checked(payload)
-        return codec.from_wire(wire)
+        return _codec_of(cls).decode(payload)
 
     @classmethod
     def decode_checked(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
@@ -231,6 +226,8 @@ class _Codec:
     from_dict: Callable[[Any], Any]
     parse: Callable[[Any], Any]
     from_wire: Callable[[Any], Any]
+    encode: Callable[[Any], bytes]  # the message's msgpack bytes (to_dict, inline)
+    decode: Callable[[Any], Any]  # parse then from_wire; the full checkers on a refusal
 
 
 _CODEC_CACHE: dict[type, _Codec] = {}
@@ -298,7 +295,11 @@ def _build_codec(cls: type) -> _Codec:
             dec.append(f"    if not ({test}):")
             dec.append(f"        x{i} = slow{i}(x{i})")
     items = ", ".join(f"{name!r}: a{i}" for i, (name, _) in enumerate(specs))
+    body = enc[1:]
     enc.append(f"    return {{'v': VERSION, {items}}}")
+    enc.extend(["", "def encode(self):", *body,
+                f"    return pack({{'v': VERSION, {items}}})"])
+    env["pack"] = _pack
     kwargs = ", ".join(f"{name}=x{i}" for i, (name, _) in enumerate(specs))
     dec.append(f"    return cls({kwargs})")
     # The message is built without its __init__ (the dataclass's, with a Python-level
@@ -319,7 +320,29 @@ def _build_codec(cls: type) -> _Codec:
     struct = msgspec.defstruct(f"{mtype}Wire", [("v", Literal[cls.VERSION])]
                                + [(name, _wire_type(spec)) for name, spec in specs], gc=False)
     parse = msgspec.msgpack.Decoder(struct).decode
-    return _Codec(env["to_dict"], env["from_dict"], parse, env["from_wire"])
+    return _Codec(env["to_dict"], env["from_dict"], parse, env["from_wire"], env["encode"],
+                  _fast_decoder(cls, parse, env["from_wire"]))
+
+
+def _fast_decoder(cls: type, parse: Callable[[Any], Any], from_wire: Callable[[Any], Any]
+                  ) -> Callable[[Any], Any]:
+    def decode(payload: Any) -> Any:
+        try:
+            wire = parse(payload)
+        except Exception:  # msgspec refused it (or choked): the checkers say exactly why
+            return cls.decode_checked(payload)
+        return from_wire(wire)
+    return decode
+
+
+def decoder_for(cls: type[M]) -> Callable[[bytes | bytearray | memoryview], M]:
+    """``cls.decode`` as a plain function, for a receive loop that calls it per sample."""
+    return _codec_of(cls).decode
+
+
+def encoder_for(cls: type[M]) -> Callable[[M], bytes]:
+    """``msg.encode()`` for messages of exactly ``cls``, as a plain function."""
+    return _codec_of(cls).encode
 
 
 _FLOAT_MAX = sys.float_info.max
@@ -357,8 +380,13 @@ def _from_wire_lines(var: str, name: str, spec: Spec, i: int) -> list[str]:
     the checks msgspec could not do: each raises the field checker's :class:`MessageError`."""
     lines = [f"{var} = s.{name}"]
     if spec.kind == "vec":
-        if spec.quat and spec.length == 4:
-            lines.extend(_quat_fast_lines(var, i))
+        if spec.quat and spec.length == 4:  # four floats already: only the norm is left
+            lines.extend([f"q0, q1, q2, q3 = {var}",
+                          "if (abs(sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3) - 1.0)",
+                          f"        <= {QUAT_NORM_TOLERANCE!r}):",
+                          f"    {var} = WireFloats({var})",
+                          "else:",
+                          f"    {var} = check{i}({var})"])
         elif spec.quat or spec.length is None:  # several quaternions, a stride: the checker
             lines.append(f"{var} = check{i}({var})")
         else:  # length, element types and bounds are checked: keep it as it came

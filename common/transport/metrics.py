@@ -12,13 +12,16 @@ class LatencyWindow:
     """The last ``size`` samples of a duration [ms]; percentiles on demand.
 
     A ring buffer rather than a fixed-bucket histogram: exact percentiles over a recent
-    window are what an operator wants to read, and recording is one array store.
+    window are what an operator wants to read, and recording is one list store. A Python
+    list, not a numpy array: every received sample records here, and a numpy item store
+    cost several microseconds on a cold cache, more than the rest of the bookkeeping.
     """
 
-    __slots__ = ("_buf", "_n", "_i", "count", "max_ms")
+    __slots__ = ("_buf", "_size", "_n", "_i", "count", "max_ms")
 
     def __init__(self, size: int = 4096) -> None:
-        self._buf = np.zeros(size)
+        self._buf: list[float] = [0.0] * size
+        self._size = size
         self._n = 0
         self._i = 0
         self.count = 0
@@ -26,9 +29,12 @@ class LatencyWindow:
 
     def record(self, value_ms: float) -> None:
         """Add one duration [ms]."""
-        self._buf[self._i] = value_ms
-        self._i = (self._i + 1) % len(self._buf)
-        self._n = min(self._n + 1, len(self._buf))
+        i = self._i
+        self._buf[i] = value_ms
+        i += 1
+        self._i = 0 if i == self._size else i
+        if self._n < self._size:
+            self._n += 1
         self.count += 1
         if value_ms > self.max_ms:
             self.max_ms = value_ms

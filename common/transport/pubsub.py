@@ -10,7 +10,7 @@ from typing import Generic, TypeVar
 
 import zenoh
 
-from common.messages import Message, MessageError
+from common.messages import Message, MessageError, decoder_for, encoder_for
 from common.transport.metrics import Counter, MetricsRegistry
 
 log = logging.getLogger(__name__)
@@ -33,20 +33,23 @@ class Publisher(Generic[M]):
         self._published = metrics.counter(counter)  # written under self._lock only
         self._seq = 0
         self._lock = threading.Lock()
+        self._encode = encoder_for(msg_type)  # exactly msg_type; a subclass uses its own
 
     def put(self, msg: M, src_t_ns: int | None = None) -> None:
         """Send ``msg``; ``src_t_ns`` (capture time it derives from) is carried if given."""
         if not isinstance(msg, self.msg_type):
             raise TypeError(f"{self.key} carries {self.msg_type.__name__}, "
                             f"not {type(msg).__name__}")
+        # Message.stamped and Message.encode, inline: every sample of every hop passes here
         with self._lock:
-            self._seq += 1
-            msg.stamped(self._seq)
+            self._seq = seq = self._seq + 1
+            msg.seq = seq
+            msg.t_ns = t_ns = time.time_ns()
             if src_t_ns is not None:
                 msg.src_t_ns = src_t_ns
             elif not msg.src_t_ns:
-                msg.src_t_ns = msg.t_ns  # a source sample: it is its own origin
-            payload = msg.encode()
+                msg.src_t_ns = t_ns  # a source sample: it is its own origin
+            payload = self._encode(msg) if type(msg) is self.msg_type else msg.encode()
             self._published.value += 1
         self._pub.put(payload)
 
@@ -100,6 +103,7 @@ class Subscriber(Generic[M]):
         self._logged: set[str] = set()
         # hot-path handles: only this subscriber's receive thread writes them
         self._received: Counter = metrics.counter(f"{name}.received")
+        self._decode = decoder_for(msg_type)
         self._age_ms = metrics.window(f"{name}.age")
         self._pending: tuple[M, float] | None = None
         self._wake = threading.Condition()
@@ -113,10 +117,10 @@ class Subscriber(Generic[M]):
         self._sub = session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        metrics = self._metrics
         try:
-            msg = self.msg_type.decode(sample.payload.to_bytes())
+            msg = self._decode(sample.payload.to_bytes())
         except MessageError as exc:
+            metrics = self._metrics
             metrics.inc(f"{self._name}.rejected")
             metrics.inc(f"{self._name}.rejected.{exc.field}")
             if exc.kind not in self._logged:  # once per kind: a flood must not flood the log
@@ -126,8 +130,9 @@ class Subscriber(Generic[M]):
             return
         now_s = time.monotonic()
         self._received.value += 1
-        if msg.src_t_ns:
-            self._age_ms.record((time.time_ns() - msg.src_t_ns) * 1e-6)
+        src_t_ns = msg.src_t_ns
+        if src_t_ns:
+            self._age_ms.record((time.time_ns() - src_t_ns) * 1e-6)
         if self._every is not None:
             try:
                 self._every(msg)
@@ -143,9 +148,16 @@ class Subscriber(Generic[M]):
             return
         if self._lock is None:
             self._deliver(msg, now_s)
-        else:
-            with self._lock:
-                self._deliver(msg, now_s)
+            return
+        with self._lock:  # _deliver, inline: one call less on every sample
+            self.latest = msg
+            self.latest_rx_s = now_s
+            if self._handler is not None:
+                try:
+                    self._handler(msg)
+                except Exception:  # never let a handler bug kill the zenoh thread
+                    self._metrics.inc(f"{self._name}.handler_errors")
+                    log.exception("handler for %s failed", self.key)
 
     def _work(self) -> None:
         while True:
