@@ -162,17 +162,10 @@ class Message:
 
 _MISSING = object()
 _packb = msgpack.Packer(use_bin_type=True, autoreset=True).pack
+# Messages are packed by msgspec's encoder (about 3x faster than msgpack's for these maps,
+# the same bytes); msgpack's packer takes what msgspec will not take as it is (a numpy
+# scalar in a ``map`` field), so what can be sent stays what it was.
 _msgspec_encode = msgspec.msgpack.Encoder().encode
-
-
-def _pack(obj: dict[str, Any]) -> bytes:
-    """msgpack bytes of a message map: msgspec's encoder (about 3x faster than msgpack's
-    for these maps, same bytes); msgpack's packer for what msgspec will not take as it is
-    (a numpy scalar in a ``map`` field), so what can be sent stays what it was."""
-    try:
-        return _msgspec_encode(obj)
-    except (TypeError, OverflowError):
-        return _packb(obj)
 _NUMBER_TYPES = frozenset((float, int))
 _FLOAT_ONLY = frozenset((float,))
 
@@ -297,42 +290,47 @@ def _build_codec(cls: type) -> _Codec:
     items = ", ".join(f"{name!r}: a{i}" for i, (name, _) in enumerate(specs))
     body = enc[1:]
     enc.append(f"    return {{'v': VERSION, {items}}}")
+    # encode: to_dict's body and the packing in one function (one call less per message);
+    # msgpack's packer takes what msgspec will not (see _msgspec_encode)
     enc.extend(["", "def encode(self):", *body,
-                f"    return pack({{'v': VERSION, {items}}})"])
-    env["pack"] = _pack
+                f"    d = {{'v': VERSION, {items}}}",
+                "    try:",
+                "        return msgspec_encode(d)",
+                "    except (TypeError, OverflowError):",
+                "        return packb(d)"])
+    env["msgspec_encode"] = _msgspec_encode
+    env["packb"] = _packb
     kwargs = ", ".join(f"{name}=x{i}" for i, (name, _) in enumerate(specs))
     dec.append(f"    return cls({kwargs})")
     # The message is built without its __init__ (the dataclass's, with a Python-level
     # descriptor call per vector field, cost more than the parse itself): every field is
     # set here, the vectors straight into their slots, and __post_init__ runs as it would.
     env["new"] = object.__new__
-    wire = ["def from_wire(s):"]
+    build = []
     for i, (name, spec) in enumerate(specs):
-        wire.extend(f"    {line}" for line in _from_wire_lines(f"x{i}", name, spec, i))
-    wire.append("    m = new(cls)")
+        build.extend(_from_wire_lines(f"x{i}", name, spec, i))
+    build.append("m = new(cls)")
     for i, (name, spec) in enumerate(specs):
-        wire.append(f"    rawset{i}(m, x{i})" if spec.kind == "vec" else f"    m.{name} = x{i}")
+        build.append(f"rawset{i}(m, x{i})" if spec.kind == "vec" else f"m.{name} = x{i}")
     if hasattr(cls, "__post_init__"):
-        wire.append("    m.__post_init__()")
-    wire.append("    return m")
-    source = "\n".join(enc + [""] + dec + [""] + wire)
-    exec(compile(source, f"<codec {mtype}>", "exec"), env)  # noqa: S102
+        build.append("m.__post_init__()")
+    build.append("return m")
+    wire = ["def from_wire(s):", *(f"    {line}" for line in build)]
+    # decode: parse and from_wire in one function (one call less per received message)
+    wire.extend(["", "def decode(payload):",
+                 "    try:",
+                 "        s = parse(payload)",
+                 "    except Exception:  # msgspec refused it: the checkers say exactly why",
+                 "        return decode_checked(payload)",
+                 *(f"    {line}" for line in build)])
     struct = msgspec.defstruct(f"{mtype}Wire", [("v", Literal[cls.VERSION])]
                                + [(name, _wire_type(spec)) for name, spec in specs], gc=False)
-    parse = msgspec.msgpack.Decoder(struct).decode
+    env["parse"] = parse = msgspec.msgpack.Decoder(struct).decode
+    env["decode_checked"] = cls.decode_checked
+    source = "\n".join(enc + [""] + dec + [""] + wire)
+    exec(compile(source, f"<codec {mtype}>", "exec"), env)  # noqa: S102
     return _Codec(env["to_dict"], env["from_dict"], parse, env["from_wire"], env["encode"],
-                  _fast_decoder(cls, parse, env["from_wire"]))
-
-
-def _fast_decoder(cls: type, parse: Callable[[Any], Any], from_wire: Callable[[Any], Any]
-                  ) -> Callable[[Any], Any]:
-    def decode(payload: Any) -> Any:
-        try:
-            wire = parse(payload)
-        except Exception:  # msgspec refused it (or choked): the checkers say exactly why
-            return cls.decode_checked(payload)
-        return from_wire(wire)
-    return decode
+                  env["decode"])
 
 
 def decoder_for(cls: type[M]) -> Callable[[bytes | bytearray | memoryview], M]:
@@ -346,6 +344,8 @@ def encoder_for(cls: type[M]) -> Callable[[M], bytes]:
 
 
 _FLOAT_MAX = sys.float_info.max
+_QUAT_SQ_LO = (1.0 - QUAT_NORM_TOLERANCE) ** 2 * (1.0 + 1e-9)
+_QUAT_SQ_HI = (1.0 + QUAT_NORM_TOLERANCE) ** 2 * (1.0 - 1e-9)
 
 
 def _wire_type(spec: Spec) -> Any:
@@ -381,9 +381,11 @@ def _from_wire_lines(var: str, name: str, spec: Spec, i: int) -> list[str]:
     lines = [f"{var} = s.{name}"]
     if spec.kind == "vec":
         if spec.quat and spec.length == 4:  # four floats already: only the norm is left
+            # on the squared norm, inside the tolerance band by a margin far above rounding,
+            # so nothing the checker would refuse passes; the band's edges go to the checker
             lines.extend([f"q0, q1, q2, q3 = {var}",
-                          "if (abs(sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3) - 1.0)",
-                          f"        <= {QUAT_NORM_TOLERANCE!r}):",
+                          f"if {_QUAT_SQ_LO!r} < q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3 "
+                          f"< {_QUAT_SQ_HI!r}:",
                           f"    {var} = WireFloats({var})",
                           "else:",
                           f"    {var} = check{i}({var})"])

@@ -270,3 +270,11 @@ def test_fuzzed_maps_decode_as_the_checkers_decode_them(cls, data):
 @given(st.sampled_from(ALL_MESSAGES), st.binary(max_size=300))
 def test_fuzzed_bytes_decode_as_the_checkers_decode_them(cls, payload):
     _assert_decode_agrees_with_the_checkers(cls, payload)
+
+
+@pytest.mark.parametrize("norm_offset", [0.0, 0.5, 0.999, 0.9999999, 1.0, 1.0000001, 1.001, 2.0])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_quaternion_norms_at_the_tolerance_edge_decode_as_the_checkers_decide(norm_offset, sign):
+    norm = 1.0 + sign * norm_offset * m.QUAT_NORM_TOLERANCE
+    d = _imu_dict(hand_quat=[norm * 0.6, 0.0, norm * 0.8, 0.0])
+    _assert_decode_agrees_with_the_checkers(ImuSample, msgpack.packb(d))
