@@ -259,6 +259,9 @@ def _build_codec(cls: type) -> _Codec:
            "        bad_version(version)"]
     env["bad_version"] = _version_error(cls)
     env["WireFloats"] = WireFloats
+    # the float64 dtype is one object: an identity test is cheaper than reading .kind, and
+    # any other float array still takes encode_vec's path to the same list of floats
+    env["F64"] = np.dtype(np.float64)
     env["sqrt"] = math.sqrt
     for i, (name, spec) in enumerate(specs):
         check = _checker(mtype, name, spec)
@@ -461,7 +464,7 @@ def _encode_lines(var: str, spec: Spec, env: dict[str, Any], i: int) -> list[str
     if kind == "vec":
         return [f"if type({var}) is WireFloats:",
                 "    pass",
-                f"elif type({var}) is ndarray and {var}.ndim == 1 and {var}.dtype.kind == 'f':",
+                f"elif type({var}) is ndarray and {var}.dtype is F64 and {var}.ndim == 1:",
                 f"    {var} = {var}.tolist()",
                 "else:",
                 f"    {var} = encode_vec({var})"]

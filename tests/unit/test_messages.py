@@ -278,3 +278,11 @@ def test_quaternion_norms_at_the_tolerance_edge_decode_as_the_checkers_decide(no
     norm = 1.0 + sign * norm_offset * m.QUAT_NORM_TOLERANCE
     d = _imu_dict(hand_quat=[norm * 0.6, 0.0, norm * 0.8, 0.0])
     _assert_decode_agrees_with_the_checkers(ImuSample, msgpack.packb(d))
+
+
+@pytest.mark.parametrize("dtype", ["<f8", ">f8", "<f4", "<i8", "?"])
+def test_any_numeric_array_is_sent_as_floats(dtype):
+    q = np.array([0, 1, 0, 0, 0, 0, 0, 0, 1], dtype=dtype)
+    wire = msgpack.unpackb(ArmTarget(q_rad=q).encode())["q_rad"]
+    assert wire == [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    assert all(type(v) is float for v in wire)
