@@ -359,8 +359,9 @@ def _wire_type(spec: Spec) -> Any:
     kind = spec.kind
     lo = -_FLOAT_MAX if spec.lo is None else float(spec.lo)
     hi = _FLOAT_MAX if spec.hi is None else float(spec.hi)
-    if kind == "int":
-        return Annotated[int, msgspec.Meta(ge=spec.lo, le=spec.hi)]
+    if kind == "int":  # integer bounds: the same integers as the checker's float compare
+        return Annotated[int, msgspec.Meta(ge=None if spec.lo is None else math.ceil(spec.lo),
+                                           le=None if spec.hi is None else math.floor(spec.hi))]
     if kind == "float":
         return Annotated[float, msgspec.Meta(ge=lo, le=hi)]
     if kind == "bool":

@@ -13,8 +13,9 @@ class LatencyWindow:
 
     A ring buffer rather than a fixed-bucket histogram: exact percentiles over a recent
     window are what an operator wants to read, and recording is one list store. A Python
-    list, not a numpy array: every received sample records here, and a numpy item store
-    cost several microseconds on a cold cache, more than the rest of the bookkeeping.
+    list, not a numpy array: every received sample records here, and storing a Python float
+    into a numpy array goes through numpy's scalar conversion, which in the transport
+    benchmark's receive loop was a third of the per-sample bookkeeping.
     """
 
     __slots__ = ("_buf", "_size", "_n", "_i", "count", "max_ms")
