@@ -10,10 +10,10 @@ A trial, all in simulated time and in-process (no zenoh):
    drawn from the seed. The arm reaches a pre-grasp pose, then moves in (joint-space
    interpolation between IK waypoints).
 3. The human hand closes to the grasp pose, with a per-trial joint bias and per-frame tremor
-   from the seed: pinch and tripod from the open hand to the fingertips together; a power
-   grasp from a preshape (hand opened 5 cm wider than the object, thumb opposed, formed from
-   the open hand before the approach) to 1 cm past the diameter at which the operator's skin
-   touches the object.
+   from the seed: pinch and tripod from the open hand with the thumb turned into opposition
+   to the fingertips together; a power grasp from a preshape (hand opened 5 cm wider than the
+   object, thumb opposed) to 1 cm past the diameter at which the operator's skin touches the
+   object. Both preshapes are formed from the open hand before the approach.
    Every frame goes through the mapper under test; the robot hand's position servos track
    the mapped joints (rate-limited to the joints' max speeds).
 4. The arm lifts the hand 10 cm and holds for 5.5 s.
@@ -158,9 +158,21 @@ class TrialConfig:
     # pre-grasp pose (in reach-to-grasp the aperture peaks about two thirds into the reach;
     # the pre-grasp is the reach's last few cm), so its frames are mapped before the approach.
     preshape_s: float = 0.4
+    # Pinch and tripod: the hand arrives open with the thumb already turned into opposition
+    # (its first DoF at the grasp's), as people turn it during the reach. Closing from the
+    # flat hand swings the thumb in across the palm, at right angles to the fingers, so the
+    # two met a block on adjacent faces and squeezed it out sideways.
+    precision_thumb_opposed: bool = True
     finger_bias_rad: float = 0.04  # per-DoF constant bias of the operator's grasp, σ
     tremor_rad: float = 0.005  # per-frame noise, σ
     pregrasp_m: float = 0.07  # pre-grasp distance back along the approach
+    # Side (power) grasps: the pre-grasp also sits this far toward the wrist along the fingers
+    # [m], so the hand comes in diagonally and the object enters the opening between the
+    # opposed thumb and the fingertips from the fingertips' side. Straight along the palm
+    # normal, the robot thumb of the preshape (at its joint limits, reaching 13.5 cm in front
+    # of the palm) already overlaps the object's near edge at the pre-grasp: the trial started
+    # with the thumb inside the object and the contact solver knocked tall objects over.
+    pregrasp_back_m: float = 0.02
     lift_m: float = 0.10
     approach_s: float = 0.8
     close_s: float = 1.2
@@ -193,6 +205,8 @@ class TrialResult(NamedTuple):
     felt_force_max_n: float = 0.0  # with feedback: strongest eq 9 force the operator felt
     pinch_vectors: int = -1  # hybrid: S1 (thumb -> finger) vectors projected (eq 2 "pinch")
     # at the last mapped frame; -1 for modes without projection
+    start_overlap_m: float = 0.0  # deepest hand-object penetration at the pre-grasp [m]
+    # (0: the approach starts clear of the object)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -266,24 +280,34 @@ def _final_pose(hand: HandModel, spec: GraspSpec, alpha: float = 1.5) -> np.ndar
 
 
 def _start_pose(hand: HandModel, spec: GraspSpec, cfg: TrialConfig) -> np.ndarray:
-    """The hand as it arrives: open flat (pinch, tripod), or preshaped for a power grasp.
+    """The hand as it arrives: preshaped for the grasp, or open flat when the preshape is off.
 
     A person reaching for a bottle opens the hand wider than the bottle, thumb already
     opposed (reach-to-grasp: the aperture peaks above the object's size before contact), then
     closes. Closing from the flat hand instead would swing the thumb through the object.
+    Pinch and tripod: the open hand with the thumb's opposition (its first DoF) as in the
+    grasp (``precision_thumb_opposed``).
     """
-    if spec.human_pose != "power" or cfg.power_preshape_m <= 0.0:
-        return hand.pose("open")
+    q_open = hand.pose("open")
+    if spec.human_pose != "power":
+        if not cfg.precision_thumb_opposed:
+            return q_open
+        q = q_open.copy()
+        q[0] = _final_pose(hand, spec, cfg.alpha)[0]
+        return q
+    if cfg.power_preshape_m <= 0.0:
+        return q_open
     d_contact = power_contact_diameter_m(hand, spec.width_m / cfg.alpha)
     return hand.power_grasp(min(0.15, d_contact + cfg.power_preshape_m))
 
 
-def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5,
+                      cfg: TrialConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Where the object sits in the operator's grip: (point [m], closing direction) in the
     human wrist frame, for an object ``spec.width_m / alpha`` wide at human scale.
 
-    Precision: along the noise-free closing motion, the first instant the thumb pad and the
+    Precision: along the noise-free closing motion (from ``cfg``'s preshape; default
+    ``TrialConfig()``), the first instant the thumb pad and the
     opposing pad(s) are one object width apart; the point is midway between them and the
     direction runs from the thumb to the finger(s). Power: the axis of the cylinder the human
     power grasp wraps (``HandModel.power_grasp``), direction along the palm normal.
@@ -297,7 +321,8 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
         x, z = _power_axis_xz_m(hand, d_contact)
         y = float(np.mean(kp[[5, 9, 13, 17], 1]))
         return np.array([x, y, z]), np.array([0.0, 0.0, -1.0])
-    q_open, q_end = hand.pose("open"), _final_pose(hand, spec, alpha)
+    cfg = replace(cfg or TrialConfig(), alpha=alpha)
+    q_open, q_end = _start_pose(hand, spec, cfg), _final_pose(hand, spec, alpha)
     s = np.linspace(0.0, 1.0, 201)[:, None]
     kp = hand.keypoints_m(q_open + s * (q_end - q_open))
     thumb = kp[:, TIP_KEYPOINTS["thumb"]]
@@ -325,8 +350,9 @@ def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generat
     The final pose is the named pinch/tripod (fingertips together: past contact for any object
     between them) or a power grasp closed ``squeeze_m`` past the diameter at which the skin
     touches the object (``power_contact_diameter_m``). Pinch and tripod start from the open
-    hand, power grasps from a preshape ``power_preshape_m`` wider than contact (``_start_pose``),
-    formed from the open hand before the arm's approach (``HumanMotion.n_reach`` frames).
+    hand with the thumb opposed, power grasps from a preshape ``power_preshape_m`` wider than
+    contact (``_start_pose``); the preshape is formed from the open hand before the arm's
+    approach (``HumanMotion.n_reach`` frames).
     """
     hand = hand or default_hand()
     q_end = _final_pose(hand, spec, cfg.alpha)
@@ -341,7 +367,7 @@ def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generat
         r = _smoothstep(np.linspace(0.0, 1.0, n_reach + 1))[:-1, None]
         q = np.concatenate([q_open + r * (q_start - q_open), q])
     q = hand.clamp(q + rng.normal(0.0, cfg.tremor_rad, q.shape))
-    point, direction = human_grasp_frame(hand, spec, cfg.alpha)
+    point, direction = human_grasp_frame(hand, spec, cfg.alpha, cfg)
     return HumanMotion(q, hand.keypoints_m(q), point, direction, n_reach)
 
 
@@ -601,6 +627,8 @@ class GraspTrialRunner:
                            spec.grasp_height_m]) + draw["place_err"]
         p_grasp = target - R @ g_robot
         back = R[:, 2] * cfg.pregrasp_m  # away from the palm side
+        if spec.approach == "side":
+            back = back - R[:, 0] * cfg.pregrasp_back_m  # toward the wrist
         return {"pre": (p_grasp + back, R), "grasp": (p_grasp, R),
                 "lift": (p_grasp + np.array([0.0, 0.0, cfg.lift_m]), R)}
 
@@ -643,6 +671,7 @@ class GraspTrialRunner:
         for k in range(1, motion.n_reach + 1):  # power: the preshape, formed on the way in
             hand_u0 = mapped(k)
         self._reset_state(sc, draw, path["approach"][0], hand_u0)
+        start_overlap = self._hand_object_overlap_m(sc)
         rest = sc.object_height_m(d)
         sensor = HandContactSensor(m) if feedback else None
 
@@ -712,7 +741,8 @@ class GraspTrialRunner:
         return TrialResult(spec.name, spec.grasp, mode, seed,
                            bool(best_hold >= cfg.hold_required_s), best_lift, best_hold,
                            final_lift, tips_contact, ik_err,
-                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max, pinch)
+                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max, pinch,
+                           start_overlap)
 
     def _arm_path(self, sc: _Scene, wp: dict) -> tuple[dict[str, np.ndarray], float]:
         """IK along a few waypoints per segment, so joint interpolation stays near the line."""
@@ -746,6 +776,22 @@ class GraspTrialRunner:
         d.ctrl[sc.arm_u] = arm_q
         d.ctrl[sc.hand_u] = hand_u
         mujoco.mj_forward(m, d)
+
+    @staticmethod
+    def _hand_object_overlap_m(sc: _Scene) -> float:
+        """Deepest penetration [m] (>= 0) between the object and any robot geom, from the
+        contacts of the current state (rigid objects; a flex reports 0)."""
+        d = sc.data
+        n = d.ncon
+        if n == 0 or sc.flex is not None:
+            return 0.0
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        on_obj1, on_obj2 = sc.geom_is_obj[g1], sc.geom_is_obj[g2]
+        other = np.where(on_obj1, g2, g1)
+        robot = (on_obj1 != on_obj2) & (sc.model.geom_bodyid[other] != 0)  # not the table
+        if not np.any(robot):
+            return 0.0
+        return float(max(0.0, -d.contact.dist[:n][robot].min()))
 
     @staticmethod
     def _tips_touching(sc: _Scene) -> int:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from benchmarks.experiments.stats import wilson
+from common.human.hand import default_hand
 from common.sim.grasp_trials import (
     _POWER_BONES,
     FINGER_THICKNESS_M,
@@ -18,6 +19,7 @@ from common.sim.grasp_trials import (
     human_grasp_motion,
     power_contact_diameter_m,
     power_skin_clearance_m,
+    with_config,
 )
 
 
@@ -85,6 +87,34 @@ def test_power_motion_closes_on_the_object_not_through_it(name):
     # mm), and it does squeeze.
     assert worst[motion.n_reach:].max() < 0.5 * spec.squeeze_m + 0.006
     assert worst[-1] > 0.0
+
+
+@pytest.mark.parametrize(("name", "seed"), [("cleanser_bottle", 0), ("wine_glass", 3)])
+def test_power_approach_starts_clear_of_the_object_and_lifts_it(name, seed):
+    """The robot thumb of the hybrid-mapped preshape reaches 13.5 cm in front of the palm:
+    with the pre-grasp straight back along the palm normal it started 12-19 mm inside these
+    objects, and the contact solver knocked them over before the hand closed."""
+    runner = GraspTrialRunner()
+    res = runner.run(name, "hybrid", seed)
+    assert res.start_overlap_m < 1e-3, res
+    assert res.max_lift_m >= 0.05, res  # standing when the hand closed, so it came up
+    straight = with_config(runner, pregrasp_back_m=0.0).run(name, "hybrid", seed)
+    assert straight.start_overlap_m > 5e-3  # the check sees the overlap the fix removes
+
+
+def test_tripod_with_the_thumb_opposed_on_the_reach_lifts_the_block():
+    """Closing from the flat hand, the thumb swept in across the palm at right angles to the
+    fingers: thumb and index met the block on adjacent faces and squeezed it out sideways."""
+    runner = GraspTrialRunner()
+    motion = runner.draw(GRASP_SPECS["green_block"], 0)["motion"]
+    tripod = default_hand().pose("tripod")
+    assert motion.n_reach > 0  # the opposition is formed before the approach
+    assert motion.q20_rad[motion.n_reach, 0] == pytest.approx(tripod[0], abs=0.03)
+    res = runner.run("green_block", "direct_cartesian", 0)
+    assert res.success, res
+    flat = with_config(runner, precision_thumb_opposed=False).run("green_block",
+                                                                  "direct_cartesian", 0)
+    assert not flat.success and flat.tips_in_contact < 3, flat
 
 
 def test_open_hand_lifts_nothing_but_a_closed_grasp_lifts_and_holds():
