@@ -57,9 +57,11 @@ __all__ = [
     "GraspTrialRunner",
     "TrialConfig",
     "TrialResult",
+    "human_grasp_frame",
     "human_grasp_motion",
     "power_contact_diameter_m",
     "power_skin_clearance_m",
+    "top_grasp_rotation",
 ]
 
 MODES: tuple[str, ...] = ("hybrid", "direct_joint", "direct_cartesian")
@@ -466,6 +468,24 @@ def _top_rotation(psi: float, pitch: float) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
+def top_grasp_rotation(close_dir_wrist: np.ndarray, obj_xy_m: np.ndarray, heading_rad: float,
+                       pitch_rad: float, symmetry_rad: float) -> np.ndarray:
+    """Hand axes (columns x, y, z; base/world frame) of a grasp from above: palm down, fingers
+    tipped down ``pitch_rad`` [rad], turned about the vertical so that the closing direction
+    ``close_dir_wrist`` (wrist frame) runs along ``heading_rad`` [rad] (across the object).
+
+    The closing line has no sign (thumb on either side) and a symmetric object has several
+    equivalent headings (``symmetry_rad`` apart: pi/2 for a block): of those, the one with
+    the fingers pointing away from the robot base (at the origin of ``obj_xy_m`` [m]), as an
+    operator standing behind it would.
+    """
+    d0 = _top_rotation(0.0, pitch_rad) @ np.asarray(close_dir_wrist, float)
+    psi = heading_rad - math.atan2(d0[1], d0[0])
+    radial = math.atan2(obj_xy_m[1], obj_xy_m[0])
+    k = round((radial - psi) / symmetry_rad)
+    return _top_rotation(psi + k * symmetry_rad, pitch_rad)
+
+
 def _hand_rotation(spec: GraspSpec, obj_xy: np.ndarray, obj_yaw: float, yaw_err: float,
                    grasp_dir: np.ndarray) -> np.ndarray:
     """Hand frame axes (columns x, y, z) in the world for the approach of ``spec``.
@@ -474,16 +494,8 @@ def _hand_rotation(spec: GraspSpec, obj_xy: np.ndarray, obj_yaw: float, yaw_err:
     wrist frame) runs along the object's heading + ``spec.hand_yaw_rad`` (across the object).
     """
     if spec.approach == "top":
-        d0 = _top_rotation(0.0, spec.hand_pitch_rad) @ grasp_dir
-        theta0 = math.atan2(d0[1], d0[0])
-        psi = obj_yaw + spec.hand_yaw_rad - theta0 + yaw_err
-        # The closing line has no sign (thumb on either side) and a block has four faces:
-        # of the equivalent headings, take the one with the fingers pointing away from the
-        # robot, as an operator standing behind it would.
-        radial = math.atan2(obj_xy[1], obj_xy[0])
-        step = spec.symmetry_rad
-        k = round((radial - psi) / step)
-        return _top_rotation(psi + k * step, spec.hand_pitch_rad)
+        return top_grasp_rotation(grasp_dir, obj_xy, obj_yaw + spec.hand_yaw_rad + yaw_err,
+                                  spec.hand_pitch_rad, spec.symmetry_rad)
     if spec.approach == "side":
         a = np.array([obj_xy[0], obj_xy[1], 0.0])
         a /= np.linalg.norm(a)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.human.hand import HandModel
+from common.sim.grasp_trials import GRASP_SPECS, human_grasp_frame, top_grasp_rotation
 from common.sim.operator import Event, Observation, OperatorParams, SimOperator
 from common.sim.operator_arm import READY_POSE_RAD
 
@@ -41,6 +42,7 @@ __all__ = [
     "build_task",
     "power_grasp_pose",
     "side_grasp_frame",
+    "top_pinch_frame",
 ]
 
 TargetFn = Callable[[SimOperator, Observation], np.ndarray | None]
@@ -458,6 +460,59 @@ def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.06,
     return target
 
 
+#: The ``palm_center`` site (what the operator sees of the robot hand) in the robot wrist
+#: frame the hand mapping uses [m] (``common.models.casia_hand``; the same axes).
+PALM_CENTER_IN_WRIST_M = np.array([0.085, 0.0, -0.021])
+
+
+def _heading_rad(quat_wxyz: np.ndarray) -> float:
+    """Heading (rotation about the vertical) [rad] of an orientation [w, x, y, z]."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def top_pinch_frame(name: str, close_dir_wrist: np.ndarray, pitch_rad: float = 0.6,
+                    symmetry_rad: float = 0.5 * np.pi) -> FrameFn:
+    """Palm frame for pinching object ``name`` from above: palm down, fingers tipped down
+    ``pitch_rad`` [rad], the operator's closing direction (``close_dir_wrist``, wrist frame)
+    across the object's heading (``common.sim.grasp_trials.top_grasp_rotation``)."""
+
+    def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
+        pose = obs.objects.get(name)
+        if pose is None:
+            return None
+        return top_grasp_rotation(close_dir_wrist, np.asarray(pose[:2], float),
+                                  _heading_rad(pose[3:7]), pitch_rad, symmetry_rad)
+
+    return frame
+
+
+def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
+                     back_m: float = 0.0) -> TargetFn:
+    """Palm-centre target that puts the operator's pinch point on the centre of ``name``.
+
+    ``grip_wrist_m`` is where the object sits in the operator's pinch, scaled to the robot
+    hand (robot wrist frame [m]); ``back_m`` backs the hand off along its dorsal axis (the
+    pre-grasp above the object). The frame is chosen once, when the step starts.
+    """
+    memo: dict[str, np.ndarray] = {}
+
+    def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
+        pose = obs.objects.get(name)
+        if pose is None:
+            return None
+        if "rot" not in memo:
+            rot = frame_fn(op, obs)
+            if rot is None:
+                return None
+            memo["rot"] = rot
+        R = memo["rot"]
+        return (np.asarray(pose[:3], float) + R @ (PALM_CENTER_IN_WRIST_M - grip_wrist_m)
+                + back_m * R[:, 2])
+
+    return target
+
+
 def _place_on(held: str, support: str, block_m: float, clearance_m: float) -> TargetFn:
     """Palm target that puts the held object ``clearance_m`` above the top of ``support``.
 
@@ -575,19 +630,35 @@ def _pinch_steps(name: str, hand: HandModel, lift_m: float, hold_s: float,
 
 def _stack_steps(hand: HandModel, pairs: tuple[tuple[str, str], ...], block_m: float
                  ) -> list[Step]:
-    """Pick each block and put it on its support: (held, support) pairs, in order."""
+    """Pick each block and put it on its support: (held, support) pairs, in order.
+
+    Each block is pinched from above (thumb against index across two faces, fingers tipped
+    down), as in the Fig. 6 trials: the hand arrives open with the thumb opposed and places
+    the robot hand so that the block sits where it would sit in the operator's own pinch,
+    scaled to the robot hand. (From the side, the palm centre had to go 1.6 cm above the
+    table beside the block: out of reach, the step timed out.)
+    """
     steps: list[Step] = []
     pinch = hand.pose("pinch_index")
+    open_opposed = hand.pose("open")
+    open_opposed[0] = pinch[0]  # thumb turned into opposition, as a person reaching to pinch
+    spec = GRASP_SPECS["red_block"]  # a block pinched across two faces
+    grip_h_m, close_dir = human_grasp_frame(hand, spec, 1.0 / ROBOT_TO_HUMAN_SCALE)
+    grip_m = grip_h_m / ROBOT_TO_HUMAN_SCALE
     for name, support in pairs:
+        frame = top_pinch_frame(name, close_dir, spec.hand_pitch_rad, spec.symmetry_rad)
         steps += [
-            ShapeHand(f"{name}:open", 0.3 * pinch, 0.6),
-            Reach(f"{name}:approach", _grasp_point(name, 0.08, lead_m=-0.04), tol_m=0.02),
-            Reach(f"{name}:reach", _grasp_point(name, 0.0, lead_m=-0.04), tol_m=0.01),
+            ShapeHand(f"{name}:open", open_opposed, 0.6),
+            Reach(f"{name}:approach", _top_pinch_point(name, grip_m, frame, back_m=0.08),
+                  tol_m=0.02, orient=frame),
+            Reach(f"{name}:reach", _top_pinch_point(name, grip_m, frame), tol_m=0.01,
+                  settle_s=0.4, speed_scale=0.5),
             CloseHand(f"{name}:pinch", pinch, duration_s=1.2),
+            Hold(f"{name}:settle_grip", 0.4),
             MoveBy(f"{name}:lift", (0.0, 0.0, block_m + 0.06)),
             Reach(f"{name}:carry", _place_on(name, support, block_m, 0.03), tol_m=0.012),
             Reach(f"{name}:lower", _place_on(name, support, block_m, 0.004), tol_m=0.008),
-            ShapeHand(f"{name}:release", 0.3 * pinch, 0.6),
+            ShapeHand(f"{name}:release", open_opposed, 0.6),
             MoveBy(f"{name}:retreat", (0.0, 0.0, 0.08)),
             Hold(f"{name}:watch", 2.5),
         ]

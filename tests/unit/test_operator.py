@@ -310,3 +310,16 @@ def test_sim_capture_device_moves_the_operator_at_its_motion_rate_and_resamples_
     assert ticks == pytest.approx(np.arange(0.0, 0.2, 0.02))  # every other read moves it
     # the reads in between are fresh device samples (new glove noise), not copies
     assert not np.array_equal(readings[0].glove_fibres, readings[1].glove_fibres)
+
+
+def test_top_pinch_targets_use_the_palm_centre_where_the_robot_model_has_it():
+    """The operator aims the observed palm_center site; the pinch point is in the wrist (palm
+    body) frame, so the offset between the two must be the model's."""
+    from common.models.scene import load_scene_mujoco
+    from common.sim.operator_tasks import PALM_CENTER_IN_WRIST_M
+
+    model = load_scene_mujoco({})
+    site = model.site("palm_center")
+    assert model.body(int(site.bodyid[0])).name == "palm"
+    np.testing.assert_allclose(site.pos, PALM_CENTER_IN_WRIST_M, atol=1e-9)
+    np.testing.assert_allclose(site.quat, [1.0, 0.0, 0.0, 0.0], atol=1e-9)

@@ -18,3 +18,11 @@ def test_simulated_operator_lifts_the_bottle_in_lockstep():
     assert r.operator_result["failed_step"] is None
     # the fingers closed by feel: contact came before the full grasp pose
     assert 0.0 < r.operator_result["contact_closure"] < 1.0
+
+
+def test_simulated_operator_stacks_the_red_block_on_the_green_one_in_lockstep():
+    """Pinched from above and set down on the green block (from the side, the palm centre had
+    to go 1.6 cm above the table beside the block and the first reach timed out)."""
+    r = run_task("stack_blocks", duration_s=60.0)
+    assert r.operator_result["failed_step"] is None, r
+    assert r.success, r
