@@ -22,6 +22,7 @@ from common.human.hand import HandModel
 from common.sim.grasp_trials import GRASP_SPECS, human_grasp_frame, top_grasp_rotation
 from common.sim.operator import Event, Observation, OperatorParams, SimOperator
 from common.sim.operator_arm import READY_POSE_RAD
+from common.sim.tasks import TABLE_NAME
 
 __all__ = [
     "OBJECTS",
@@ -398,7 +399,8 @@ OBJECTS: dict[str, ObjectInfo] = {
     "green_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
     "yellow_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
     "cleanser_bottle": ObjectInfo(half_width_m=0.028, diameter_m=0.056),
-    "flashlight": ObjectInfo(half_width_m=0.02, diameter_m=0.04),
+    # lying on the table: pinched from above across its body at the balance point
+    "flashlight": ObjectInfo(half_width_m=0.02, grip="pinch", diameter_m=0.04),
     "wine_glass": ObjectInfo(half_width_m=0.042, grasp_height_m=0.13, diameter_m=0.084),
     "cup": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
 }
@@ -472,28 +474,32 @@ def _heading_rad(quat_wxyz: np.ndarray) -> float:
 
 
 def top_pinch_frame(name: str, close_dir_wrist: np.ndarray, pitch_rad: float = 0.6,
-                    symmetry_rad: float = 0.5 * np.pi) -> FrameFn:
+                    symmetry_rad: float = 0.5 * np.pi, yaw_rad: float = 0.0) -> FrameFn:
     """Palm frame for pinching object ``name`` from above: palm down, fingers tipped down
     ``pitch_rad`` [rad], the operator's closing direction (``close_dir_wrist``, wrist frame)
-    across the object's heading (``common.sim.grasp_trials.top_grasp_rotation``)."""
+    along the object's heading + ``yaw_rad`` [rad]
+    (``common.sim.grasp_trials.top_grasp_rotation``)."""
 
     def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
         pose = obs.objects.get(name)
         if pose is None:
             return None
         return top_grasp_rotation(close_dir_wrist, np.asarray(pose[:2], float),
-                                  _heading_rad(pose[3:7]), pitch_rad, symmetry_rad)
+                                  _heading_rad(pose[3:7]) + yaw_rad, pitch_rad, symmetry_rad)
 
     return frame
 
 
 def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
-                     back_m: float = 0.0) -> TargetFn:
-    """Palm-centre target that puts the operator's pinch point on the centre of ``name``.
+                     back_m: float = 0.0, offset_m: tuple[float, float] = (0.0, 0.0),
+                     height_m: float | None = None) -> TargetFn:
+    """Palm-centre target that puts the operator's pinch point on object ``name``.
 
     ``grip_wrist_m`` is where the object sits in the operator's pinch, scaled to the robot
-    hand (robot wrist frame [m]); ``back_m`` backs the hand off along its dorsal axis (the
-    pre-grasp above the object). The frame is chosen once, when the step starts.
+    hand (robot wrist frame [m]). The object's point is ``offset_m`` from its origin in its
+    horizontal frame [m] (a balance point) at ``height_m`` above the table top [m] (None: the
+    origin's height); ``back_m`` backs the hand off along its dorsal axis (the pre-grasp
+    above the object). The frame is chosen once, when the step starts.
     """
     memo: dict[str, np.ndarray] = {}
 
@@ -507,10 +513,42 @@ def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
                 return None
             memo["rot"] = rot
         R = memo["rot"]
-        return (np.asarray(pose[:3], float) + R @ (PALM_CENTER_IN_WRIST_M - grip_wrist_m)
-                + back_m * R[:, 2])
+        yaw = _heading_rad(pose[3:7])
+        c, s = np.cos(yaw), np.sin(yaw)
+        point = np.asarray(pose[:3], float) + np.array(
+            [c * offset_m[0] - s * offset_m[1], s * offset_m[0] + c * offset_m[1], 0.0])
+        table = obs.objects.get(TABLE_NAME)
+        if height_m is not None and table is not None:
+            point[2] = float(table[2]) + height_m
+        return point + R @ (PALM_CENTER_IN_WRIST_M - grip_wrist_m) + back_m * R[:, 2]
 
     return target
+
+
+def _top_pinch_steps(name: str, hand: HandModel, spec_name: str, prefix: str = ""
+                     ) -> list[Step]:
+    """Pick ``name`` up to a pinch from above, as the Fig. 6 trials grasp ``spec_name``
+    (``common.sim.grasp_trials.GRASP_SPECS``): the hand arrives open with the thumb opposed,
+    the robot hand goes where the object sits in the operator's own pinch (scaled to the
+    robot hand), above it first, then in; the fingers close to the named pinch pose."""
+    spec = GRASP_SPECS[spec_name]
+    pinch = hand.pose(spec.human_pose)
+    open_opposed = hand.pose("open")
+    open_opposed[0] = pinch[0]  # thumb turned into opposition, as a person reaching to pinch
+    grip_h_m, close_dir = human_grasp_frame(hand, spec, 1.0 / ROBOT_TO_HUMAN_SCALE)
+    grip_m = grip_h_m / ROBOT_TO_HUMAN_SCALE
+    frame = top_pinch_frame(name, close_dir, spec.hand_pitch_rad, spec.symmetry_rad,
+                            spec.hand_yaw_rad)
+    where = dict(offset_m=spec.grasp_offset_m, height_m=spec.grasp_height_m)
+    return [
+        ShapeHand(f"{prefix}open", open_opposed, 0.6),
+        Reach(f"{prefix}approach", _top_pinch_point(name, grip_m, frame, back_m=0.08, **where),
+              tol_m=0.02, orient=frame),
+        Reach(f"{prefix}reach", _top_pinch_point(name, grip_m, frame, **where), tol_m=0.01,
+              settle_s=0.4, speed_scale=0.5),
+        CloseHand(f"{prefix}pinch", pinch, duration_s=1.2),
+        Hold(f"{prefix}settle_grip", 0.4),
+    ]
 
 
 def _place_on(held: str, support: str, block_m: float, clearance_m: float) -> TargetFn:
@@ -632,46 +670,52 @@ def _stack_steps(hand: HandModel, pairs: tuple[tuple[str, str], ...], block_m: f
                  ) -> list[Step]:
     """Pick each block and put it on its support: (held, support) pairs, in order.
 
-    Each block is pinched from above (thumb against index across two faces, fingers tipped
-    down), as in the Fig. 6 trials: the hand arrives open with the thumb opposed and places
-    the robot hand so that the block sits where it would sit in the operator's own pinch,
-    scaled to the robot hand. (From the side, the palm centre had to go 1.6 cm above the
-    table beside the block: out of reach, the step timed out.)
+    Each block is pinched from above, thumb against index across two faces
+    (:func:`_top_pinch_steps`, as the Fig. 6 trials pinch the red block). From the side, the
+    palm centre had to go 1.6 cm above the table beside the block: out of reach, the first
+    reach timed out.
     """
     steps: list[Step] = []
-    pinch = hand.pose("pinch_index")
-    open_opposed = hand.pose("open")
-    open_opposed[0] = pinch[0]  # thumb turned into opposition, as a person reaching to pinch
-    spec = GRASP_SPECS["red_block"]  # a block pinched across two faces
-    grip_h_m, close_dir = human_grasp_frame(hand, spec, 1.0 / ROBOT_TO_HUMAN_SCALE)
-    grip_m = grip_h_m / ROBOT_TO_HUMAN_SCALE
     for name, support in pairs:
-        frame = top_pinch_frame(name, close_dir, spec.hand_pitch_rad, spec.symmetry_rad)
-        steps += [
-            ShapeHand(f"{name}:open", open_opposed, 0.6),
-            Reach(f"{name}:approach", _top_pinch_point(name, grip_m, frame, back_m=0.08),
-                  tol_m=0.02, orient=frame),
-            Reach(f"{name}:reach", _top_pinch_point(name, grip_m, frame), tol_m=0.01,
-                  settle_s=0.4, speed_scale=0.5),
-            CloseHand(f"{name}:pinch", pinch, duration_s=1.2),
-            Hold(f"{name}:settle_grip", 0.4),
+        pick = _top_pinch_steps(name, hand, "red_block", prefix=f"{name}:")
+        steps += pick + [
             MoveBy(f"{name}:lift", (0.0, 0.0, block_m + 0.06)),
             Reach(f"{name}:carry", _place_on(name, support, block_m, 0.03), tol_m=0.012),
             Reach(f"{name}:lower", _place_on(name, support, block_m, 0.004), tol_m=0.008),
-            ShapeHand(f"{name}:release", open_opposed, 0.6),
+            ShapeHand(f"{name}:release", pick[0].q20_goal, 0.6),
             MoveBy(f"{name}:retreat", (0.0, 0.0, 0.08)),
             Hold(f"{name}:watch", 2.5),
         ]
     return steps
 
 
+def _pinched_from_above(name: str) -> bool:
+    """Objects the operator picks up with a pinch from above (the Fig. 6 precision grasps)."""
+    info = OBJECTS.get(name)
+    spec = GRASP_SPECS.get(name)
+    return info is not None and info.grip == "pinch" and spec is not None \
+        and spec.approach == "top"
+
+
+def _top_pinch_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float
+                           ) -> list[Step]:
+    return _top_pinch_steps(name, hand, name) + [
+        MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
+        Hold("hold", hold_s),
+    ]
+
+
 TASK_NAMES: tuple[str, ...] = ("grasp_bottle", "pinch_phone", "stack_blocks") + tuple(
-    f"grasp_{n}" for n in OBJECTS if OBJECTS[n].grip == "power" and n != "bottle")
+    f"grasp_{n}" for n in OBJECTS
+    if (OBJECTS[n].grip == "power" and n != "bottle") or _pinched_from_above(n))
 
 
 def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: float = 0.12,
                hold_s: float = 6.5, block_m: float = 0.06, calibrate: bool = True) -> list[Step]:
     """The steps of ``task`` (``grasp_<object>``, ``pinch_phone``, ``stack_blocks``).
+
+    ``grasp_<object>`` is a side power grasp, or a pinch from above for the objects the Fig. 6
+    trials pinch from above (the flashlight, the blocks).
 
     Args:
         lift_m: how high to lift [m] (the success criterion wants ≥ 0.05 m).
@@ -687,6 +731,8 @@ def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: fl
         body = _pinch_steps("phone", hand, lift_m, hold_s)
     elif task == "stack_blocks":
         body = _stack_steps(hand, (("red_block", "green_block"),), block_m)
+    elif task.startswith("grasp_") and _pinched_from_above(task.removeprefix("grasp_")):
+        body = _top_pinch_grasp_steps(task.removeprefix("grasp_"), hand, lift_m, hold_s)
     elif task.startswith("grasp_"):
         body = _power_grasp_steps(task.removeprefix("grasp_"), hand, lift_m, hold_s)
     else:
