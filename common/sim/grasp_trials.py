@@ -97,6 +97,9 @@ class GraspSpec:
         grasp_offset_m: where the hand closes, in the object's horizontal frame [m] (its
             balance point when the origin is not: the flashlight's head is heavy).
         yaw0_rad: nominal heading of the object on the table [rad].
+        diagonal_approach: side grasps: come in diagonally, from a pre-grasp also
+            ``TrialConfig.pregrasp_back_m`` toward the wrist (False: straight along the palm
+            normal).
         xy_m: nominal table position [m] (None: ``TrialConfig.nominal_xy_m``); top grasps sit
             further out, where the arm reaches down over the object comfortably.
     """
@@ -117,6 +120,7 @@ class GraspSpec:
     symmetry_rad: float = math.pi
     grasp_offset_m: tuple[float, float] = (0.0, 0.0)
     yaw0_rad: float = 0.0
+    diagonal_approach: bool = True
 
 
 _TOP_XY_M = (0.68, 0.0)
@@ -137,10 +141,14 @@ GRASP_SPECS: dict[str, GraspSpec] = {
                   standoff_m=0.006, yaw0_rad=math.pi / 2),  # broad face toward the palm
         GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
                   standoff_m=0.006, yaw_matters=False),
-        # Non-rigid objects (Fig. 10), power-grasped from the side.
+        # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
+        # diagonally, the little fingertip touched them on the way (felt 1.2-1.8 N at the
+        # first frame of the closure), so the operator with feedback never closed (0/10).
+        # Straight in, the thumb starts 3-15 mm inside them; soft, they give way.
         GraspSpec("cup", "cup", "nonrigid", "power", "side", 0.05, 0.08, standoff_m=0.006,
-                  yaw_matters=False),
-        GraspSpec("box", "box", "nonrigid", "power", "side", 0.047, 0.09, standoff_m=0.006),
+                  yaw_matters=False, diagonal_approach=False),
+        GraspSpec("box", "box", "nonrigid", "power", "side", 0.047, 0.09, standoff_m=0.006,
+                  diagonal_approach=False),
     )
 }
 
@@ -639,7 +647,7 @@ class GraspTrialRunner:
                            spec.grasp_height_m]) + draw["place_err"]
         p_grasp = target - R @ g_robot
         back = R[:, 2] * cfg.pregrasp_m  # away from the palm side
-        if spec.approach == "side":
+        if spec.approach == "side" and spec.diagonal_approach:
             back = back - R[:, 0] * cfg.pregrasp_back_m  # toward the wrist
         return {"pre": (p_grasp + back, R), "grasp": (p_grasp, R),
                 "lift": (p_grasp + np.array([0.0, 0.0, cfg.lift_m]), R)}
