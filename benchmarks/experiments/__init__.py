@@ -107,7 +107,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="CI size: 1 seed per object, no service loop, box only")
     p.add_argument("--trials", type=int, default=21,
                    help="Fig. 6 trials per method and grasp type (split over 3 objects)")
-    p.add_argument("--nonrigid-trials", type=int, default=10,
+    p.add_argument("--nonrigid-trials", type=int, default=20,
                    help="non-rigid trials per condition (with / without feedback)")
     p.add_argument("--objects", default="",
                    help="comma-separated Fig. 6 / non-rigid specs to run (default all)")
