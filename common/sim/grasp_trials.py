@@ -142,8 +142,9 @@ GRASP_SPECS: dict[str, GraspSpec] = {
         GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
                   standoff_m=0.006, yaw_matters=False),
         # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
-        # diagonally, the little fingertip touched them on the way (felt 1.2-1.8 N at the
-        # first frame of the closure), so the operator with feedback never closed (0/10).
+        # diagonally, the little fingertip touched them on the way (cup, seed 1000: 1.8 N
+        # felt at the first frame of the closure), so the operator with feedback did not
+        # close (0/10 lifted).
         # Straight in, the thumb starts 3-15 mm inside them; soft, they give way.
         GraspSpec("cup", "cup", "nonrigid", "power", "side", 0.05, 0.08, standoff_m=0.006,
                   yaw_matters=False, diagonal_approach=False),
@@ -316,9 +317,9 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5,
     """Where the object sits in the operator's grip: (point [m], closing direction) in the
     human wrist frame, for an object ``spec.width_m / alpha`` wide at human scale.
 
-    Precision: along the noise-free closing motion (from ``cfg``'s preshape; default
-    ``TrialConfig()``), the first instant the thumb pad and the
-    opposing pad(s) are one object width apart; the point is midway between them and the
+    Precision: along the noise-free closing motion (from ``cfg``'s preshape, default
+    ``TrialConfig()``'s), the first instant the thumb pad and the opposing pad(s) are one
+    object width apart; the point is midway between them and the
     direction runs from the thumb to the finger(s). Power: the axis of the cylinder the human
     power grasp wraps (``HandModel.power_grasp``), direction along the palm normal.
     """
@@ -332,9 +333,9 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5,
         y = float(np.mean(kp[[5, 9, 13, 17], 1]))
         return np.array([x, y, z]), np.array([0.0, 0.0, -1.0])
     cfg = replace(cfg or TrialConfig(), alpha=alpha)
-    q_open, q_end = _start_pose(hand, spec, cfg), _final_pose(hand, spec, alpha)
+    q_start, q_end = _start_pose(hand, spec, cfg), _final_pose(hand, spec, alpha)
     s = np.linspace(0.0, 1.0, 201)[:, None]
-    kp = hand.keypoints_m(q_open + s * (q_end - q_open))
+    kp = hand.keypoints_m(q_start + s * (q_end - q_start))
     thumb = kp[:, TIP_KEYPOINTS["thumb"]]
     if spec.human_pose == "tripod":
         other = 0.5 * (kp[:, TIP_KEYPOINTS["index"]] + kp[:, TIP_KEYPOINTS["middle"]])
