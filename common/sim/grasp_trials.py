@@ -10,10 +10,10 @@ A trial, all in simulated time and in-process (no zenoh):
    drawn from the seed. The arm reaches a pre-grasp pose, then moves in (joint-space
    interpolation between IK waypoints).
 3. The human hand closes to the grasp pose, with a per-trial joint bias and per-frame tremor
-   from the seed: pinch and tripod from the open hand to the fingertips together; a power
-   grasp from a preshape (hand opened 5 cm wider than the object, thumb opposed, formed from
-   the open hand before the approach) to 1 cm past the diameter at which the operator's skin
-   touches the object.
+   from the seed: pinch and tripod from the open hand with the thumb turned into opposition
+   to the fingertips together; a power grasp from a preshape (hand opened 5 cm wider than the
+   object, thumb opposed) to 1 cm past the diameter at which the operator's skin touches the
+   object. Both preshapes are formed from the open hand before the approach.
    Every frame goes through the mapper under test; the robot hand's position servos track
    the mapped joints (rate-limited to the joints' max speeds).
 4. The arm lifts the hand 10 cm and holds for 5.5 s.
@@ -57,9 +57,11 @@ __all__ = [
     "GraspTrialRunner",
     "TrialConfig",
     "TrialResult",
+    "human_grasp_frame",
     "human_grasp_motion",
     "power_contact_diameter_m",
     "power_skin_clearance_m",
+    "top_grasp_rotation",
 ]
 
 MODES: tuple[str, ...] = ("hybrid", "direct_joint", "direct_cartesian")
@@ -95,6 +97,9 @@ class GraspSpec:
         grasp_offset_m: where the hand closes, in the object's horizontal frame [m] (its
             balance point when the origin is not: the flashlight's head is heavy).
         yaw0_rad: nominal heading of the object on the table [rad].
+        diagonal_approach: side grasps: come in diagonally, from a pre-grasp also
+            ``TrialConfig.pregrasp_back_m`` toward the wrist (False: straight along the palm
+            normal).
         xy_m: nominal table position [m] (None: ``TrialConfig.nominal_xy_m``); top grasps sit
             further out, where the arm reaches down over the object comfortably.
     """
@@ -115,6 +120,7 @@ class GraspSpec:
     symmetry_rad: float = math.pi
     grasp_offset_m: tuple[float, float] = (0.0, 0.0)
     yaw0_rad: float = 0.0
+    diagonal_approach: bool = True
 
 
 _TOP_XY_M = (0.68, 0.0)
@@ -135,10 +141,15 @@ GRASP_SPECS: dict[str, GraspSpec] = {
                   standoff_m=0.006, yaw0_rad=math.pi / 2),  # broad face toward the palm
         GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
                   standoff_m=0.006, yaw_matters=False),
-        # Non-rigid objects (Fig. 10), power-grasped from the side.
+        # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
+        # diagonally, the little fingertip touched them on the way (cup, seed 1000: 1.8 N
+        # felt at the first frame of the closure), so the operator with feedback did not
+        # close (0/10 lifted).
+        # Straight in, the thumb starts 3-15 mm inside them; soft, they give way.
         GraspSpec("cup", "cup", "nonrigid", "power", "side", 0.05, 0.08, standoff_m=0.006,
-                  yaw_matters=False),
-        GraspSpec("box", "box", "nonrigid", "power", "side", 0.047, 0.09, standoff_m=0.006),
+                  yaw_matters=False, diagonal_approach=False),
+        GraspSpec("box", "box", "nonrigid", "power", "side", 0.047, 0.09, standoff_m=0.006,
+                  diagonal_approach=False),
     )
 }
 
@@ -158,9 +169,21 @@ class TrialConfig:
     # pre-grasp pose (in reach-to-grasp the aperture peaks about two thirds into the reach;
     # the pre-grasp is the reach's last few cm), so its frames are mapped before the approach.
     preshape_s: float = 0.4
+    # Pinch and tripod: the hand arrives open with the thumb already turned into opposition
+    # (its first DoF at the grasp's), as people turn it during the reach. Closing from the
+    # flat hand swings the thumb in across the palm, at right angles to the fingers, so the
+    # two met a block on adjacent faces and squeezed it out sideways.
+    precision_thumb_opposed: bool = True
     finger_bias_rad: float = 0.04  # per-DoF constant bias of the operator's grasp, σ
     tremor_rad: float = 0.005  # per-frame noise, σ
     pregrasp_m: float = 0.07  # pre-grasp distance back along the approach
+    # Side (power) grasps: the pre-grasp also sits this far toward the wrist along the fingers
+    # [m], so the hand comes in diagonally and the object enters the opening between the
+    # opposed thumb and the fingertips from the fingertips' side. Straight along the palm
+    # normal, the robot thumb of the preshape (at its joint limits, reaching 13.5 cm in front
+    # of the palm) already overlaps the object's near edge at the pre-grasp: the trial started
+    # with the thumb inside the object and the contact solver knocked tall objects over.
+    pregrasp_back_m: float = 0.02
     lift_m: float = 0.10
     approach_s: float = 0.8
     close_s: float = 1.2
@@ -193,6 +216,8 @@ class TrialResult(NamedTuple):
     felt_force_max_n: float = 0.0  # with feedback: strongest eq 9 force the operator felt
     pinch_vectors: int = -1  # hybrid: S1 (thumb -> finger) vectors projected (eq 2 "pinch")
     # at the last mapped frame; -1 for modes without projection
+    start_overlap_m: float = 0.0  # deepest hand-object penetration at the pre-grasp [m]
+    # (0: the approach starts clear of the object)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -266,25 +291,35 @@ def _final_pose(hand: HandModel, spec: GraspSpec, alpha: float = 1.5) -> np.ndar
 
 
 def _start_pose(hand: HandModel, spec: GraspSpec, cfg: TrialConfig) -> np.ndarray:
-    """The hand as it arrives: open flat (pinch, tripod), or preshaped for a power grasp.
+    """The hand as it arrives: preshaped for the grasp, or open flat when the preshape is off.
 
     A person reaching for a bottle opens the hand wider than the bottle, thumb already
     opposed (reach-to-grasp: the aperture peaks above the object's size before contact), then
     closes. Closing from the flat hand instead would swing the thumb through the object.
+    Pinch and tripod: the open hand with the thumb's opposition (its first DoF) as in the
+    grasp (``precision_thumb_opposed``).
     """
-    if spec.human_pose != "power" or cfg.power_preshape_m <= 0.0:
-        return hand.pose("open")
+    q_open = hand.pose("open")
+    if spec.human_pose != "power":
+        if not cfg.precision_thumb_opposed:
+            return q_open
+        q = q_open.copy()
+        q[0] = _final_pose(hand, spec, cfg.alpha)[0]
+        return q
+    if cfg.power_preshape_m <= 0.0:
+        return q_open
     d_contact = power_contact_diameter_m(hand, spec.width_m / cfg.alpha)
     return hand.power_grasp(min(0.15, d_contact + cfg.power_preshape_m))
 
 
-def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5,
+                      cfg: TrialConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Where the object sits in the operator's grip: (point [m], closing direction) in the
     human wrist frame, for an object ``spec.width_m / alpha`` wide at human scale.
 
-    Precision: along the noise-free closing motion, the first instant the thumb pad and the
-    opposing pad(s) are one object width apart; the point is midway between them and the
+    Precision: along the noise-free closing motion (from ``cfg``'s preshape, default
+    ``TrialConfig()``'s), the first instant the thumb pad and the opposing pad(s) are one
+    object width apart; the point is midway between them and the
     direction runs from the thumb to the finger(s). Power: the axis of the cylinder the human
     power grasp wraps (``HandModel.power_grasp``), direction along the palm normal.
     """
@@ -297,9 +332,10 @@ def human_grasp_frame(hand: HandModel, spec: GraspSpec, alpha: float = 1.5
         x, z = _power_axis_xz_m(hand, d_contact)
         y = float(np.mean(kp[[5, 9, 13, 17], 1]))
         return np.array([x, y, z]), np.array([0.0, 0.0, -1.0])
-    q_open, q_end = hand.pose("open"), _final_pose(hand, spec, alpha)
+    cfg = replace(cfg or TrialConfig(), alpha=alpha)
+    q_start, q_end = _start_pose(hand, spec, cfg), _final_pose(hand, spec, alpha)
     s = np.linspace(0.0, 1.0, 201)[:, None]
-    kp = hand.keypoints_m(q_open + s * (q_end - q_open))
+    kp = hand.keypoints_m(q_start + s * (q_end - q_start))
     thumb = kp[:, TIP_KEYPOINTS["thumb"]]
     if spec.human_pose == "tripod":
         other = 0.5 * (kp[:, TIP_KEYPOINTS["index"]] + kp[:, TIP_KEYPOINTS["middle"]])
@@ -325,8 +361,9 @@ def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generat
     The final pose is the named pinch/tripod (fingertips together: past contact for any object
     between them) or a power grasp closed ``squeeze_m`` past the diameter at which the skin
     touches the object (``power_contact_diameter_m``). Pinch and tripod start from the open
-    hand, power grasps from a preshape ``power_preshape_m`` wider than contact (``_start_pose``),
-    formed from the open hand before the arm's approach (``HumanMotion.n_reach`` frames).
+    hand with the thumb opposed, power grasps from a preshape ``power_preshape_m`` wider than
+    contact (``_start_pose``); the preshape is formed from the open hand before the arm's
+    approach (``HumanMotion.n_reach`` frames).
     """
     hand = hand or default_hand()
     q_end = _final_pose(hand, spec, cfg.alpha)
@@ -341,7 +378,7 @@ def human_grasp_motion(spec: GraspSpec, cfg: TrialConfig, rng: np.random.Generat
         r = _smoothstep(np.linspace(0.0, 1.0, n_reach + 1))[:-1, None]
         q = np.concatenate([q_open + r * (q_start - q_open), q])
     q = hand.clamp(q + rng.normal(0.0, cfg.tremor_rad, q.shape))
-    point, direction = human_grasp_frame(hand, spec, cfg.alpha)
+    point, direction = human_grasp_frame(hand, spec, cfg.alpha, cfg)
     return HumanMotion(q, hand.keypoints_m(q), point, direction, n_reach)
 
 
@@ -440,6 +477,24 @@ def _top_rotation(psi: float, pitch: float) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
+def top_grasp_rotation(close_dir_wrist: np.ndarray, obj_xy_m: np.ndarray, heading_rad: float,
+                       pitch_rad: float, symmetry_rad: float) -> np.ndarray:
+    """Hand axes (columns x, y, z; base/world frame) of a grasp from above: palm down, fingers
+    tipped down ``pitch_rad`` [rad], turned about the vertical so that the closing direction
+    ``close_dir_wrist`` (wrist frame) runs along ``heading_rad`` [rad] (across the object).
+
+    The closing line has no sign (thumb on either side) and a symmetric object has several
+    equivalent headings (``symmetry_rad`` apart: pi/2 for a block): of those, the one with
+    the fingers pointing away from the robot base (at the origin of ``obj_xy_m`` [m]), as an
+    operator standing behind it would.
+    """
+    d0 = _top_rotation(0.0, pitch_rad) @ np.asarray(close_dir_wrist, float)
+    psi = heading_rad - math.atan2(d0[1], d0[0])
+    radial = math.atan2(obj_xy_m[1], obj_xy_m[0])
+    k = round((radial - psi) / symmetry_rad)
+    return _top_rotation(psi + k * symmetry_rad, pitch_rad)
+
+
 def _hand_rotation(spec: GraspSpec, obj_xy: np.ndarray, obj_yaw: float, yaw_err: float,
                    grasp_dir: np.ndarray) -> np.ndarray:
     """Hand frame axes (columns x, y, z) in the world for the approach of ``spec``.
@@ -448,16 +503,8 @@ def _hand_rotation(spec: GraspSpec, obj_xy: np.ndarray, obj_yaw: float, yaw_err:
     wrist frame) runs along the object's heading + ``spec.hand_yaw_rad`` (across the object).
     """
     if spec.approach == "top":
-        d0 = _top_rotation(0.0, spec.hand_pitch_rad) @ grasp_dir
-        theta0 = math.atan2(d0[1], d0[0])
-        psi = obj_yaw + spec.hand_yaw_rad - theta0 + yaw_err
-        # The closing line has no sign (thumb on either side) and a block has four faces:
-        # of the equivalent headings, take the one with the fingers pointing away from the
-        # robot, as an operator standing behind it would.
-        radial = math.atan2(obj_xy[1], obj_xy[0])
-        step = spec.symmetry_rad
-        k = round((radial - psi) / step)
-        return _top_rotation(psi + k * step, spec.hand_pitch_rad)
+        return top_grasp_rotation(grasp_dir, obj_xy, obj_yaw + spec.hand_yaw_rad + yaw_err,
+                                  spec.hand_pitch_rad, spec.symmetry_rad)
     if spec.approach == "side":
         a = np.array([obj_xy[0], obj_xy[1], 0.0])
         a /= np.linalg.norm(a)
@@ -601,6 +648,8 @@ class GraspTrialRunner:
                            spec.grasp_height_m]) + draw["place_err"]
         p_grasp = target - R @ g_robot
         back = R[:, 2] * cfg.pregrasp_m  # away from the palm side
+        if spec.approach == "side" and spec.diagonal_approach:
+            back = back - R[:, 0] * cfg.pregrasp_back_m  # toward the wrist
         return {"pre": (p_grasp + back, R), "grasp": (p_grasp, R),
                 "lift": (p_grasp + np.array([0.0, 0.0, cfg.lift_m]), R)}
 
@@ -643,6 +692,7 @@ class GraspTrialRunner:
         for k in range(1, motion.n_reach + 1):  # power: the preshape, formed on the way in
             hand_u0 = mapped(k)
         self._reset_state(sc, draw, path["approach"][0], hand_u0)
+        start_overlap = self._hand_object_overlap_m(sc)
         rest = sc.object_height_m(d)
         sensor = HandContactSensor(m) if feedback else None
 
@@ -712,7 +762,8 @@ class GraspTrialRunner:
         return TrialResult(spec.name, spec.grasp, mode, seed,
                            bool(best_hold >= cfg.hold_required_s), best_lift, best_hold,
                            final_lift, tips_contact, ik_err,
-                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max, pinch)
+                           1e3 * timing[0] / max(1, timing[1]), deform, felt_max, pinch,
+                           start_overlap)
 
     def _arm_path(self, sc: _Scene, wp: dict) -> tuple[dict[str, np.ndarray], float]:
         """IK along a few waypoints per segment, so joint interpolation stays near the line."""
@@ -746,6 +797,22 @@ class GraspTrialRunner:
         d.ctrl[sc.arm_u] = arm_q
         d.ctrl[sc.hand_u] = hand_u
         mujoco.mj_forward(m, d)
+
+    @staticmethod
+    def _hand_object_overlap_m(sc: _Scene) -> float:
+        """Deepest penetration [m] (>= 0) between the object and any robot geom, from the
+        contacts of the current state (rigid objects; a flex reports 0)."""
+        d = sc.data
+        n = d.ncon
+        if n == 0 or sc.flex is not None:
+            return 0.0
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        on_obj1, on_obj2 = sc.geom_is_obj[g1], sc.geom_is_obj[g2]
+        other = np.where(on_obj1, g2, g1)
+        robot = (on_obj1 != on_obj2) & (sc.model.geom_bodyid[other] != 0)  # not the table
+        if not np.any(robot):
+            return 0.0
+        return float(max(0.0, -d.contact.dist[:n][robot].min()))
 
     @staticmethod
     def _tips_touching(sc: _Scene) -> int:
