@@ -19,7 +19,7 @@ from common.mapping.hand.collision import CapsuleCollision, capsule_points
 from common.mapping.hand.config import HandMappingConfig
 from common.mapping.hand.errors import MappingConfigError
 from common.mapping.hand.kinematics import HandKinematics
-from common.mapping.hand.mapper import HandMapper, MapResult, register_mode
+from common.mapping.hand.mapper import HandMapper, MapperCounters, MapResult, register_mode
 from common.mapping.hand.robot import JointMap, build_joint_map, build_kinematics
 from common.mapping.hand.vectors import (
     S1,
@@ -149,10 +149,9 @@ class OptimizingMapper(HandMapper):
         if self.collision is not None:
             _check_rigid_capsules(kin, self.collision, cfg)
         self.last_cost = np.nan
-        # One evaluation now, so the first frame does not pay first-call costs in its budget.
-        self._set_quadratic()
-        self._evaluate(self._u_prev)
-        self._cache_valid = False
+        # A short closing motion now, then back to the initial state: every kernel is
+        # compiled (or loaded from numba's cache) here, so no frame in use pays for it.
+        self._warm_up()
 
     def reset(self) -> None:
         super().reset()
@@ -160,6 +159,22 @@ class OptimizingMapper(HandMapper):
         self._since_D = self._refresh_D
         self._u_prev = self.kin.free_from_q(self._q_last).copy()
         self._col_u = b""
+        self._last_feasible = False
+        self._cache_valid = False
+
+    def _warm_up(self) -> None:
+        """Map open hand -> fist (clearance constraints active on the way), then reset the
+        warm start, the pinch state and the counters: the first call of each numba kernel
+        compiles it (seconds) or loads it from the cache, and that must not land in a frame."""
+        from common.human.hand import default_hand
+
+        hand = default_hand()
+        q_open, q_fist = hand.pose("open"), hand.pose("fist")
+        for s in np.linspace(0.0, 1.0, 5):
+            q = (1.0 - s) * q_open + s * q_fist
+            self.map(hand.keypoints_m(q), q)
+        self.reset()
+        self.counters = MapperCounters()
 
     # ------------------------------------------------------------------ objective
     def _constraint(self, result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
