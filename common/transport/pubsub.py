@@ -149,15 +149,8 @@ class Subscriber(Generic[M]):
         if self._lock is None:
             self._deliver(msg, now_s)
             return
-        with self._lock:  # _deliver, inline: one call less on every sample
-            self.latest = msg
-            self.latest_rx_s = now_s
-            if self._handler is not None:
-                try:
-                    self._handler(msg)
-                except Exception:  # never let a handler bug kill the zenoh thread
-                    self._metrics.inc(f"{self._name}.handler_errors")
-                    log.exception("handler for %s failed", self.key)
+        with self._lock:
+            self._deliver(msg, now_s)
 
     def _work(self) -> None:
         while True:
