@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 from common.force import ForceLawParams, force_law_n
-from common.human.hand import TIP_KEYPOINTS, HandModel, default_hand
+from common.human.hand import DOF_NAMES, FINGERS, TIP_KEYPOINTS, HandModel, default_hand
 from common.models.robot import (
     ARM_ACTUATOR_NAMES,
     ARM_JOINT_NAMES,
@@ -65,6 +65,9 @@ __all__ = [
 ]
 
 MODES: tuple[str, ...] = ("hybrid", "direct_joint", "direct_cartesian")
+# The digit (index into FINGERS, thumb ... little) each human DoF belongs to.
+_DOF_INDEX = np.arange(len(DOF_NAMES))
+_DIGIT_OF_DOF = np.array([FINGERS.index(name.split("_")[0]) for name in DOF_NAMES])
 #: Sensitivity variants (not the paper's methods): name -> (mode, S1 pinch projection enter
 #: distance [m]). eq 2's threshold ε is not given in the paper; 0.015 m instead of the
 #: mapping file's value shows how much the hybrid power grasps depend on it.
@@ -661,9 +664,9 @@ class GraspTrialRunner:
         Args:
             open_hand: the human hand never closes (tests: nothing may be lifted then).
             feedback: the operator feels the fingertip forces through eq 9 and stops closing
-                once the strongest felt force reaches ``TrialConfig.feedback_threshold_n``
-                (then squeezes ``feedback_squeeze_frames`` frames more); without it the
-                operator closes all the way.
+                each digit once its felt force reaches ``TrialConfig.feedback_threshold_n``
+                (then squeezes it ``feedback_squeeze_frames`` frames more), the others going
+                on until they touch too; without it the operator closes all the way.
             frames: a list that receives (phase, MjData copy) at the end of each phase.
         """
         spec = GRASP_SPECS[spec] if isinstance(spec, str) else spec
@@ -677,7 +680,16 @@ class GraspTrialRunner:
 
         def mapped(k: int) -> np.ndarray:
             k = 0 if open_hand else k
-            r = mapper.map(motion.keypoints_m[k], motion.q20_rad[k])
+            return _robot(mapper.map(motion.keypoints_m[k], motion.q20_rad[k]))
+
+        def mapped_digits(k_digit: np.ndarray) -> np.ndarray:
+            """The human hand with each digit at its own frame of the motion (feedback)."""
+            if open_hand or (k_digit == k_digit[0]).all():
+                return mapped(int(k_digit[0]))
+            q = motion.q20_rad[k_digit[_DIGIT_OF_DOF], _DOF_INDEX]
+            return _robot(mapper.map(self._hand.keypoints_m(q), q))
+
+        def _robot(r) -> np.ndarray:
             timing[0] += r.solve_time_s
             timing[1] += 1
             return np.where(col >= 0, r.q_rad[np.maximum(col, 0)], 0.0)
@@ -703,7 +715,11 @@ class GraspTrialRunner:
         target = hand_u0.copy()
         frame_dt = 1.0 / cfg.frame_rate_hz
         n_frames = len(motion.q20_rad)
-        k_frame, k_stop, next_frame_t = motion.n_reach, None, 0.0
+        # Each digit's frame of the closing motion (thumb ... little); with feedback a digit
+        # stops at its own k_stop (-1: still closing), as the loop operator's do.
+        k_digit = np.full(len(FINGERS), motion.n_reach)
+        k_stop = np.full(len(FINGERS), -1)
+        next_frame_t = 0.0
         felt_max = 0.0
         phases = (("approach", cfg.approach_s), ("close", cfg.close_s + cfg.settle_s),
                   ("lift", cfg.lift_s), ("hold", cfg.hold_s))
@@ -722,19 +738,20 @@ class GraspTrialRunner:
                 elif phase == "lift":
                     d.ctrl[sc.arm_u] = _along(path["lift"], s * s * (3 - 2 * s))
                 if phase != "approach" and t_phase >= next_frame_t:
-                    # A new human frame: the operator keeps closing unless the felt force
-                    # says the object is held (with feedback), then the frame is mapped.
-                    if sensor is not None and k_stop is None:
+                    # A new human frame: the operator keeps closing each digit unless its
+                    # felt force says it holds the object (with feedback); then it is mapped.
+                    if sensor is not None and (k_stop < 0).any():
                         f_n = np.linalg.norm(sensor.fingertip_forces_world_n(d), axis=1)
                         felt = force_law_n(f_n, self._force_params)
                         felt_max = max(felt_max, float(felt.max()))
-                        if felt.max() >= cfg.feedback_threshold_n:
-                            k_stop = min(n_frames - 1, k_frame + cfg.feedback_squeeze_frames)
-                    limit = n_frames - 1 if k_stop is None else k_stop
-                    k_next = min(k_frame + 1, limit) if phase == "close" else k_frame
-                    if k_next != k_frame:  # a held pose maps to the same target: skip it
-                        k_frame = k_next
-                        target = mapped(k_frame)
+                        touched = (k_stop < 0) & (felt >= cfg.feedback_threshold_n)
+                        k_stop[touched] = np.minimum(
+                            n_frames - 1, k_digit[touched] + cfg.feedback_squeeze_frames)
+                    limit = np.where(k_stop < 0, n_frames - 1, k_stop)
+                    k_next = np.minimum(k_digit + 1, limit) if phase == "close" else k_digit
+                    if (k_next != k_digit).any():  # a held pose maps to the same target
+                        k_digit = k_next
+                        target = mapped_digits(k_digit)
                     next_frame_t += frame_dt
                 hand_cmd += np.clip(target - hand_cmd, -vmax, vmax)
                 d.ctrl[sc.hand_u] = hand_cmd

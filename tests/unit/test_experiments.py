@@ -117,6 +117,20 @@ def test_tripod_with_the_thumb_opposed_on_the_reach_lifts_the_block():
     assert not flat.success and flat.tips_in_contact < 3, flat
 
 
+def test_feedback_stops_each_digit_at_its_own_touch_and_the_cup_is_still_lifted():
+    """With feedback the operator used to stop the whole hand when the first digit felt
+    1.2 N: the other fingers never closed and the cup slid out (this seed among 11 of 20).
+    Each digit now stops at its own touch; the grip holds and deforms the cup less than
+    closing all the way."""
+    runner = GraspTrialRunner()
+    felt = runner.run("cup", "hybrid", 1000, feedback=True)
+    assert felt.success, felt
+    assert felt.felt_force_max_n >= runner.cfg.feedback_threshold_n
+    blind = runner.run("cup", "hybrid", 1000)
+    assert blind.success, blind
+    assert felt.deformation < 0.7 * blind.deformation, (felt.deformation, blind.deformation)
+
+
 def test_open_hand_lifts_nothing_but_a_closed_grasp_lifts_and_holds():
     runner = GraspTrialRunner()
     open_res = runner.run("red_block", "hybrid", 0, open_hand=True)
