@@ -123,13 +123,15 @@ def test_capsule_clearances_match_segment_distances(hybrid, seed):
     assert np.all(col.jac_q == 7.0)  # a value-only evaluation leaves the Jacobians alone
 
 
-def test_point_force_to_q_matches_the_numpy_path(hybrid):
+def test_point_force_to_q_matches_the_point_jacobians(hybrid):
     kin = hybrid.kin
     kin.update(_random_u(hybrid, 9))
     F = np.random.default_rng(9).normal(size=(kin.n_points, 3))
     out = np.zeros(kin.model.nv)
     kernels.point_force_to_q(kin.pos_m, F, kin.support_mask, kin.data.J, out)
-    np.testing.assert_allclose(out, kin.point_grad_to_q(F), rtol=1e-12, atol=1e-13)
+    # sum_k J_k^T F_k with each point's own position Jacobian (K, 3, nv)
+    np.testing.assert_allclose(out, np.einsum("ka,kaj->j", F, kin.point_jacobians()),
+                               rtol=1e-12, atol=1e-13)
 
 
 def test_linearized_values():

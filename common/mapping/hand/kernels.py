@@ -3,9 +3,9 @@
 A mapper evaluation is one Pinocchio FK + joint Jacobians (C++, ~3 us for the CASIA hand)
 followed by the cost, its gradient and the capsule clearances. Written as numpy calls that
 second part is ~40 small calls, each ~1 us of dispatch for a few hundred flops; here it is
-one compiled call per step. The numpy formulations stay where they are the reference
-(``collision.segment_distances``, ``HandKinematics.force_grad_to_q``) and the unit tests
-check these kernels against them.
+one compiled call per step. ``tests/unit/test_hand_kernels.py`` checks each kernel against
+a numpy formulation of the same maths (``collision.segment_distances``,
+``HandKinematics.point_jacobians``) and the gradient against central differences.
 
 Conventions: positions [m], joint quantities [rad]; ``J`` is Pinocchio's world-frame joint
 Jacobian ``data.J`` (6, nv), rows 0-2 linear, 3-5 angular; ``support`` (K, nv) is 1 where

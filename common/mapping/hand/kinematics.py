@@ -1,9 +1,9 @@
-"""Robot hand kinematics for the mappers: point positions and the gradient of a point loss.
+"""Robot hand kinematics for the mappers: point positions and the world-frame joint Jacobian.
 
 One evaluation is one ``computeJointJacobians`` (which includes the forward kinematics) plus
-one ``updateFramePlacements``; the gradient of any loss on the point positions is then a few
-vectorised numpy operations over the world-frame joint Jacobian ``data.J`` (principle of
-virtual work), instead of one ``getFrameJacobian`` call per point.
+one ``updateFramePlacements``; the gradient of any loss on the point positions follows from
+the world-frame joint Jacobian ``data.J`` (principle of virtual work:
+``kernels.point_force_to_q``), instead of one ``getFrameJacobian`` call per point.
 
 The optimisation variable ``u`` holds the free (actuated) joints; coupled joints follow them
 affinely, ``q = B u + c`` (DIP from PIP on the CASIA hand, URDF mimic joints elsewhere).
@@ -215,23 +215,6 @@ class HandKinematics:
         # Preallocated buffers reused by every evaluation.
         self.q_rad = self.c_rad.copy()
         self.pos_m = np.zeros((self.n_points, 3))
-        # Gradient machinery: per point [f, vec(p f^T)] (K, 12); C maps the 12 columns of
-        # M^T [f, p f^T] to [sum f, sum p x f] (6) so the cross product is one matmul.
-        self._pf = np.zeros((self.n_points, 12))
-        self._pf_outer = self._pf[:, 3:].reshape(self.n_points, 3, 3)
-        # Write a point-loss gradient here (K, 3) and call force_grad_to_q: no copies.
-        self.force_m = self._pf[:, :3]
-        self._force_row = self.force_m[:, None, :]
-        self._pos_col = self.pos_m[:, :, None]
-        self._support_T = np.ascontiguousarray(self.support_mask.T)
-        C = np.zeros((6, 12))
-        C[0, 0] = C[1, 1] = C[2, 2] = 1.0
-        # (p x f)_a = eps_abc p_b f_c, and vec(p f^T) index = 3 + 3 b + c.
-        for a, b, c, sign in ((0, 1, 2, 1), (0, 2, 1, -1), (1, 2, 0, 1), (1, 0, 2, -1),
-                              (2, 0, 1, 1), (2, 1, 0, -1)):
-            C[3 + a, 3 + 3 * b + c] = sign
-        self._C = C
-        self._G = np.zeros((6, self.model.nv))
         self._jp = np.zeros((self.n_points, 3, self.model.nv))
         self._support_3 = self.support_mask[:, None, :].copy()
 
@@ -239,8 +222,7 @@ class HandKinematics:
     def expand(self, u_rad: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Full joint vector q = B u + c [rad] (reduced model order)."""
         out = self.q_rad if out is None else out
-        np.dot(self.B, u_rad, out=out)
-        out += self.c_rad
+        kernels.expand(self.B, np.asarray(u_rad, dtype=np.float64), self.c_rad, out)
         return out
 
     def free_from_q(self, q_rad: np.ndarray) -> np.ndarray:
@@ -257,8 +239,7 @@ class HandKinematics:
 
         The returned array is an internal buffer, overwritten by the next call.
         """
-        q = self.q_rad
-        kernels.expand(self.B, u_rad, self.c_rad, q)
+        q = self.expand(u_rad)
         if with_jacobian:
             pin.computeJointJacobians(self.model, self.data, q)
         else:
@@ -272,29 +253,12 @@ class HandKinematics:
                 self.pos_m[k] = oMf[fid].translation
         return self.pos_m
 
-    def point_grad_to_q(self, force: np.ndarray) -> np.ndarray:
-        """Gradient over q of a loss whose gradient over the point positions is ``force`` (K, 3).
-
-        Uses the world-frame joint Jacobian of the last ``update``: a point p moved by joint j
-        has velocity v_j + w_j x p, so dL/dq_j = sum_k M_kj (f_k . v_j + (p_k x f_k) . w_j).
-        """
-        if force is not self.force_m:
-            self.force_m[:] = force
-        return self.force_grad_to_q()
-
-    def force_grad_to_q(self) -> np.ndarray:
-        """``point_grad_to_q`` of the loss gradient already written into ``force_m``."""
-        np.multiply(self._pos_col, self._force_row, out=self._pf_outer)
-        np.dot(self._C, self._pf.T @ self.support_mask, out=self._G)
-        # data.J is (6, nv): rows 0-2 linear, 3-5 angular, world frame.
-        return np.einsum("ij,ij->j", self._G, self.data.J)
-
     def point_jacobians(self) -> np.ndarray:
         """World position Jacobians of the points at the last ``update``, (K, 3, nv).
 
         Column j of point k: M_kj (v_j + w_j x p_k), from the world-frame ``data.J``.
         """
-        J = self.data.J
+        J = self.J
         lin, w = J[:3], J[3:]
         P = self.pos_m
         out = self._jp
@@ -308,10 +272,6 @@ class HandKinematics:
         out += lin
         out *= self._support_3
         return out
-
-    def point_grad_to_free(self, force: np.ndarray) -> np.ndarray:
-        """Gradient over the free joints u of a point loss, through q = B u + c."""
-        return self.point_grad_to_q(force) @ self.B
 
     def positions(self, q_rad: np.ndarray) -> np.ndarray:
         """Point positions [m] (a copy) for a full joint vector (reduced model order)."""
