@@ -209,18 +209,16 @@ class _ArrayField:
 class _Codec:
     """The hot functions of one message class, generated once (see :func:`_build_codec`).
 
-    ``parse``: msgspec's decoder into the class's wire ``Struct`` (raises on anything the
-    struct's types and constraints refuse); ``from_wire``: the few rules msgspec cannot
-    express (unit quaternions, strides, map values), then the message; ``from_dict``: the
+    ``decode``: msgspec's decoder into the class's wire ``Struct`` (types, lengths, bounds),
+    then the few rules msgspec cannot express (unit quaternions, strides, map values), then
+    the message; any payload msgspec refuses goes to ``decode_checked``. ``from_dict``: the
     full Python checkers over a plain decoded map.
     """
 
     to_dict: Callable[[Any], dict[str, Any]]
     from_dict: Callable[[Any], Any]
-    parse: Callable[[Any], Any]
-    from_wire: Callable[[Any], Any]
     encode: Callable[[Any], bytes]  # the message's msgpack bytes (to_dict, inline)
-    decode: Callable[[Any], Any]  # parse then from_wire; the full checkers on a refusal
+    decode: Callable[[Any], Any]
 
 
 _CODEC_CACHE: dict[type, _Codec] = {}
@@ -318,22 +316,20 @@ def _build_codec(cls: type) -> _Codec:
     if hasattr(cls, "__post_init__"):
         build.append("m.__post_init__()")
     build.append("return m")
-    wire = ["def from_wire(s):", *(f"    {line}" for line in build)]
-    # decode: parse and from_wire in one function (one call less per received message)
-    wire.extend(["", "def decode(payload):",
-                 "    try:",
-                 "        s = parse(payload)",
-                 "    except Exception:  # msgspec refused it: the checkers say exactly why",
-                 "        return decode_checked(payload)",
-                 *(f"    {line}" for line in build)])
+    # decode: msgspec's parse, then the rules it cannot express, in one function
+    wire = ["def decode(payload):",
+            "    try:",
+            "        s = parse(payload)",
+            "    except Exception:  # msgspec refused it: the checkers say exactly why",
+            "        return decode_checked(payload)",
+            *(f"    {line}" for line in build)]
     struct = msgspec.defstruct(f"{mtype}Wire", [("v", Literal[cls.VERSION])]
                                + [(name, _wire_type(spec)) for name, spec in specs], gc=False)
-    env["parse"] = parse = msgspec.msgpack.Decoder(struct).decode
+    env["parse"] = msgspec.msgpack.Decoder(struct).decode
     env["decode_checked"] = cls.decode_checked
     source = "\n".join(enc + [""] + dec + [""] + wire)
     exec(compile(source, f"<codec {mtype}>", "exec"), env)  # noqa: S102
-    return _Codec(env["to_dict"], env["from_dict"], parse, env["from_wire"], env["encode"],
-                  env["decode"])
+    return _Codec(env["to_dict"], env["from_dict"], env["encode"], env["decode"])
 
 
 def decoder_for(cls: type[M]) -> Callable[[bytes | bytearray | memoryview], M]:

@@ -114,7 +114,8 @@ class Node:
 
     def close(self) -> None:
         """Undeclare everything (the session itself is closed by the runtime)."""
-        for item in reversed(self._declared):
+        self.close_inputs()
+        for item in reversed(self._declared):  # the publishers close_inputs kept
             try:
                 item.undeclare()
             except Exception:

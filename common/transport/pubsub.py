@@ -40,15 +40,13 @@ class Publisher(Generic[M]):
         if not isinstance(msg, self.msg_type):
             raise TypeError(f"{self.key} carries {self.msg_type.__name__}, "
                             f"not {type(msg).__name__}")
-        # Message.stamped and Message.encode, inline: every sample of every hop passes here
         with self._lock:
-            self._seq = seq = self._seq + 1
-            msg.seq = seq
-            msg.t_ns = t_ns = time.time_ns()
+            self._seq += 1
+            msg.stamped(self._seq)
             if src_t_ns is not None:
                 msg.src_t_ns = src_t_ns
             elif not msg.src_t_ns:
-                msg.src_t_ns = t_ns  # a source sample: it is its own origin
+                msg.src_t_ns = msg.t_ns  # a source sample: it is its own origin
             payload = self._encode(msg) if type(msg) is self.msg_type else msg.encode()
             self._published.value += 1
         self._pub.put(payload)

@@ -145,32 +145,10 @@ def test_non_message_bytes_are_rejected(payload):
     assert info.value.field in ("<payload>", "v")
 
 
-@settings(max_examples=400, deadline=None)
-@given(st.binary(max_size=300))
-def test_fuzzed_bytes_raise_only_message_error(payload):
-    for cls in ALL_MESSAGES:
-        try:
-            cls.decode(payload)
-        except MessageError:
-            pass
-
-
 _leaf = st.one_of(st.none(), st.booleans(), st.integers(-(2**63), 2**64 - 1), st.floats(),
                   st.text(max_size=5), st.binary(max_size=5))
 _values = st.recursive(_leaf, lambda c: st.lists(c, max_size=5) | st.dictionaries(
     st.text(max_size=5), c, max_size=4), max_leaves=20)
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.sampled_from(ALL_MESSAGES), st.data())
-def test_fuzzed_well_formed_maps_raise_only_message_error(cls, data):
-    d = _example(cls).stamped(1).to_dict()
-    key = data.draw(st.sampled_from(sorted(d)))
-    d[key] = data.draw(_values)
-    try:
-        cls.decode(msgpack.packb(d, use_bin_type=True))
-    except MessageError:
-        pass
 
 
 def test_key_table_finds_message_types():
@@ -257,6 +235,8 @@ def test_a_repeated_key_decodes_as_the_checkers_decode_it(first, last):
     _assert_decode_agrees_with_the_checkers(ImuSample, _map_with_duplicate(d, "seq", first, last))
 
 
+# The fuzz tests below also hold the rejection contract: _outcome catches MessageError only,
+# so any other exception out of decode (or decode_checked) fails them.
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(ALL_MESSAGES), st.data())
 def test_fuzzed_maps_decode_as_the_checkers_decode_them(cls, data):
@@ -266,10 +246,11 @@ def test_fuzzed_maps_decode_as_the_checkers_decode_them(cls, data):
     _assert_decode_agrees_with_the_checkers(cls, msgpack.packb(d, use_bin_type=True))
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.sampled_from(ALL_MESSAGES), st.binary(max_size=300))
-def test_fuzzed_bytes_decode_as_the_checkers_decode_them(cls, payload):
-    _assert_decode_agrees_with_the_checkers(cls, payload)
+@settings(max_examples=400, deadline=None)
+@given(st.binary(max_size=300))
+def test_fuzzed_bytes_decode_as_the_checkers_decode_them(payload):
+    for cls in ALL_MESSAGES:
+        _assert_decode_agrees_with_the_checkers(cls, payload)
 
 
 @pytest.mark.parametrize("norm_offset", [0.0, 0.5, 0.999, 0.9999999, 1.0, 1.0000001, 1.001, 2.0])
