@@ -61,6 +61,9 @@ HAND_ACTUATOR_NAMES: tuple[str, ...] = HAND_ACTUATED_JOINT_NAMES
 
 TIP_SITE_NAMES: tuple[str, ...] = tuple(f"{d}_tip" for d in DIGITS)
 HAND_SITE_NAMES: tuple[str, ...] = TIP_SITE_NAMES + ("palm_center", "hand_base")
+#: The ``palm_center`` site in the palm body (= the mapping's robot wrist) frame [m]: the centre
+#: of the palm's inner face, what an operator watching the robot hand aims with.
+PALM_CENTER_POS_M: tuple[float, float, float] = (0.085, 0.0, -0.021)
 DISTAL_BODY_NAMES: tuple[str, ...] = tuple(f"{d}_distal" for d in DIGITS)
 HAND_ROOT_BODY = "hand_mount"  # body; the site on its origin is `hand_base`
 
@@ -288,7 +291,7 @@ def build_hand(gravcomp: float = 1.0) -> Body:
                Geom("palm_thenar", "ellipsoid", (0.042, 0.022, 0.008), pos=(0.052, 0.04, -0.019),
                     quat=quat_axis_angle((0, 0, 1), 0.6), rgba=_PALM_RGBA,
                     friction=_SKIN_FRICTION)],
-        sites=[Site("palm_center", pos=(0.085, 0.0, -0.021))],
+        sites=[Site("palm_center", pos=PALM_CENTER_POS_M)],
         children=[fingers["index"], fingers["middle"], ring_met,
                   _thumb(_THUMB_CMC_M, gravcomp)],
         gravcomp=gravcomp)

@@ -47,6 +47,7 @@ from common.models.robot import (
 )
 from common.models.scene import DEFORMABLE_OBJECTS, load_scene_mujoco
 from common.models.sensing import HandContactSensor
+from common.sim.grasp_specs import GRASP_SPECS, GraspSpec
 from common.sim.tasks import HOLD_S, LIFT_HEIGHT_M
 
 __all__ = [
@@ -73,88 +74,6 @@ _DIGIT_OF_DOF = np.array([FINGERS.index(name.split("_")[0]) for name in DOF_NAME
 #: mapping file's value shows how much the hybrid power grasps depend on it.
 MODE_VARIANTS: dict[str, tuple[str, float]] = {"hybrid_s1_15mm": ("hybrid", 0.015)}
 PALM_BODY = "palm"  # its frame is the robot wrist frame the hand mapping uses (wrist at 0)
-
-
-@dataclass(frozen=True)
-class GraspSpec:
-    """How one object is grasped in a trial.
-
-    Attributes:
-        name: spec name (``<object>`` or ``<object>_<variant>``).
-        obj: scene object (``common.models.scene.ALL_OBJECTS``).
-        grasp: "precision" or "power" (the Fig. 6 grasp type).
-        human_pose: "pinch_index", "tripod" or "power" (the operator's grasp).
-        approach: "top" (palm down, fingers along the object's heading) or "side" (thumb up,
-            palm facing the object from the robot's side).
-        grasp_height_m: height above the table of the point the hand closes on [m].
-        width_m: object size across the grasp at robot scale [m] (power: diameter).
-        standoff_m: extra distance between palm and object the operator leaves [m].
-        hand_yaw_rad: heading of the hand's x axis relative to the object's heading (top).
-        hand_pitch_rad: fingers tipped down from the horizontal (top), so the forearm comes
-            from above rather than along the table.
-        yaw_matters: False for round objects (their heading is not varied).
-        squeeze_m: how far the operator's power grasp closes past skin contact [m] (wrap
-            diameter, human scale; ``power_contact_diameter_m``).
-        symmetry_rad: headings this far apart grasp the object alike (pi: the closing line
-            has no sign; pi/2: a square block).
-        grasp_offset_m: where the hand closes, in the object's horizontal frame [m] (its
-            balance point when the origin is not: the flashlight's head is heavy).
-        yaw0_rad: nominal heading of the object on the table [rad].
-        diagonal_approach: side grasps: come in diagonally, from a pre-grasp also
-            ``TrialConfig.pregrasp_back_m`` toward the wrist (False: straight along the palm
-            normal).
-        xy_m: nominal table position [m] (None: ``TrialConfig.nominal_xy_m``); top grasps sit
-            further out, where the arm reaches down over the object comfortably.
-    """
-
-    name: str
-    obj: str
-    grasp: str
-    human_pose: str
-    approach: str
-    grasp_height_m: float
-    width_m: float
-    standoff_m: float = 0.0
-    hand_yaw_rad: float = 0.0
-    hand_pitch_rad: float = 0.6
-    yaw_matters: bool = True
-    squeeze_m: float = 0.01
-    xy_m: tuple[float, float] | None = None
-    symmetry_rad: float = math.pi
-    grasp_offset_m: tuple[float, float] = (0.0, 0.0)
-    yaw0_rad: float = 0.0
-    diagonal_approach: bool = True
-
-
-_TOP_XY_M = (0.68, 0.0)
-GRASP_SPECS: dict[str, GraspSpec] = {
-    s.name: s
-    for s in (
-        # Precision grasps: fingertips on a small object, from above.
-        GraspSpec("red_block", "red_block", "precision", "pinch_index", "top", 0.03, 0.06,
-                  xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),
-        GraspSpec("flashlight", "flashlight", "precision", "pinch_index", "top", 0.024, 0.04,
-                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.027, 0.0)),
-        GraspSpec("green_block", "green_block", "precision", "tripod", "top", 0.03, 0.06,
-                  xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),
-        # Power grasps: fingers and palm around a cylinder-like body, from the side.
-        GraspSpec("bottle", "bottle", "power", "power", "side", 0.09, 0.07, standoff_m=0.006,
-                  yaw_matters=False),
-        GraspSpec("cleanser_bottle", "cleanser_bottle", "power", "power", "side", 0.1, 0.056,
-                  standoff_m=0.006, yaw0_rad=math.pi / 2),  # broad face toward the palm
-        GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
-                  standoff_m=0.006, yaw_matters=False),
-        # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
-        # diagonally, the little fingertip touched them on the way (cup, seed 1000: 1.8 N
-        # felt at the first frame of the closure), so the operator with feedback did not
-        # close (0/10 lifted).
-        # Straight in, the thumb starts 3-15 mm inside them; soft, they give way.
-        GraspSpec("cup", "cup", "nonrigid", "power", "side", 0.05, 0.08, standoff_m=0.006,
-                  yaw_matters=False, diagonal_approach=False),
-        GraspSpec("box", "box", "nonrigid", "power", "side", 0.047, 0.09, standoff_m=0.006,
-                  diagonal_approach=False),
-    )
-}
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.human.hand import HandModel
-from common.sim.grasp_trials import GRASP_SPECS, human_grasp_frame, top_grasp_rotation
+from common.models.casia_hand import PALM_CENTER_POS_M
+from common.sim.grasp_specs import GRASP_SPECS
 from common.sim.operator import Event, Observation, OperatorParams, SimOperator
 from common.sim.operator_arm import READY_POSE_RAD
 from common.sim.tasks import TABLE_NAME
@@ -463,8 +464,8 @@ def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.06,
 
 
 #: The ``palm_center`` site (what the operator sees of the robot hand) in the robot wrist
-#: frame the hand mapping uses [m] (``common.models.casia_hand``; the same axes).
-PALM_CENTER_IN_WRIST_M = np.array([0.085, 0.0, -0.021])
+#: frame the hand mapping uses [m] (the palm body's frame: the same axes).
+PALM_CENTER_IN_WRIST_M = np.array(PALM_CENTER_POS_M)
 
 
 def _heading_rad(quat_wxyz: np.ndarray) -> float:
@@ -479,6 +480,8 @@ def top_pinch_frame(name: str, close_dir_wrist: np.ndarray, pitch_rad: float = 0
     ``pitch_rad`` [rad], the operator's closing direction (``close_dir_wrist``, wrist frame)
     along the object's heading + ``yaw_rad`` [rad]
     (``common.sim.grasp_trials.top_grasp_rotation``)."""
+
+    from common.sim.grasp_trials import top_grasp_rotation  # mujoco: only for these tasks
 
     def frame(op: SimOperator, obs: Observation) -> np.ndarray | None:
         pose = obs.objects.get(name)
@@ -528,9 +531,11 @@ def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
 def _top_pinch_steps(name: str, hand: HandModel, spec_name: str, prefix: str = ""
                      ) -> list[Step]:
     """Pick ``name`` up to a pinch from above, as the Fig. 6 trials grasp ``spec_name``
-    (``common.sim.grasp_trials.GRASP_SPECS``): the hand arrives open with the thumb opposed,
+    (``common.sim.grasp_specs.GRASP_SPECS``): the hand arrives open with the thumb opposed,
     the robot hand goes where the object sits in the operator's own pinch (scaled to the
     robot hand), above it first, then in; the fingers close to the named pinch pose."""
+    from common.sim.grasp_trials import human_grasp_frame  # mujoco: only for these tasks
+
     spec = GRASP_SPECS[spec_name]
     pinch = hand.pose(spec.human_pose)
     open_opposed = hand.pose("open")

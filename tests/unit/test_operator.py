@@ -239,6 +239,22 @@ def test_calibration_pose_is_held_until_the_mapper_confirms_and_asked_again():
     assert op.phase == "glove_fist" and t == pytest.approx(asked[2], abs=0.05)
 
 
+def test_pinch_objects_are_picked_from_above_and_power_objects_wrapped():
+    """grasp_flashlight and the blocks go the Fig. 6 precision route (open with the thumb
+    opposed, pre-grasp above, reach, pinch); from the side their palm-centre targets were out
+    of reach. The power objects keep the preshape-and-wrap route."""
+    params, hand = OperatorParams(), default_hand()
+    top = ["open", "approach", "reach", "pinch", "settle_grip", "lift"]
+    for name in ("grasp_flashlight", "grasp_red_block", "grasp_green_block"):
+        steps = [s.name for s in build_task(name, params, hand)]
+        assert steps[steps.index("open"):steps.index("lift") + 1] == top, (name, steps)
+    stack = [s.name for s in build_task("stack_blocks", params, hand)]
+    assert [f"red_block:{n}" for n in top] == stack[stack.index("red_block:open"):][:6]
+    for name in ("grasp_bottle", "grasp_wine_glass"):
+        steps = [s.name for s in build_task(name, params, hand)]
+        assert "pinch" not in steps and {"preshape", "grasp", "feel_grip"} <= set(steps), steps
+
+
 def test_every_named_task_builds():
     params = OperatorParams()
     for name in TASK_NAMES:
