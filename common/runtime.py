@@ -36,8 +36,9 @@ from common.transport.session import close_session, open_session
 
 log = logging.getLogger(__name__)
 SHUTDOWN_BUDGET_S = 2.0
-#: A tick this late [s] is counted as ``tick.stalls``: the process was not scheduled (a
-#: loaded machine), which tests and operators must tell apart from slow service logic.
+#: A loop that asked to wake at t and woke this much later [s] counts one ``tick.stalls``:
+#: the OS did not run the process on time (a loaded machine), which tests and operators must
+#: tell apart from slow service logic (a tick that overran its period: ``tick.overruns``).
 TICK_STALL_S = 0.025
 
 
@@ -159,8 +160,6 @@ def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.E
     while not stop.is_set():
         now = time.monotonic()
         if period_s is not None and now >= next_tick:
-            if now - next_tick > TICK_STALL_S:  # the OS did not run this process on time
-                node.metrics.inc("tick.stalls")
             with node.lock:
                 service.tick(now)
             next_tick += period_s
@@ -176,6 +175,10 @@ def _loop(service: Service, node: Node, config: ServiceConfig, stop: threading.E
         delay = wake - time.monotonic()
         if delay > 0:
             stop.wait(delay)
+            # Oversleep only: a late tick after a long tick is the service's own doing.
+            if period_s is not None and time.monotonic() - wake > TICK_STALL_S \
+                    and not stop.is_set():
+                node.metrics.inc("tick.stalls")
 
 
 def service_argparser(service: str, description: str) -> argparse.ArgumentParser:
