@@ -34,6 +34,7 @@ class Watch:
         self.lock = threading.Lock()
         self.states: list[tuple[float, RobotState]] = []
         self.last_arm_rx_s = 0.0
+        self.last_arm_sent_ns = 0  # arm_mapper's publish time of the newest arm target
         self._subs = [
             self.session.declare_subscriber(f"teleop/{rig}/robot/state", self._on_state),
             self.session.declare_subscriber(f"teleop/{rig}/robot/arm/target", self._on_arm),
@@ -45,9 +46,10 @@ class Watch:
             self.states.append((time.monotonic(), msg))
 
     def _on_arm(self, sample) -> None:
-        ArmTarget.decode(sample.payload.to_bytes())
+        msg = ArmTarget.decode(sample.payload.to_bytes())
         with self.lock:
             self.last_arm_rx_s = time.monotonic()
+            self.last_arm_sent_ns = max(self.last_arm_sent_ns, msg.t_ns)
 
     def latest(self) -> RobotState | None:
         with self.lock:
@@ -108,15 +110,20 @@ def test_killing_arm_mapper_puts_the_robot_in_hold_within_150_ms_and_it_stays_st
     last_cmd_s = watch.last_arm_rx_s
     st.kill("arm_mapper", signal.SIGKILL)
     time.sleep(1.5)
+    last_sent_ns = watch.last_arm_sent_ns  # after the kill: nothing newer can come
     with watch.lock:
         after = [(t, m) for t, m in watch.states if t > last_cmd_s]
     hold = [(t, m) for t, m in after if m.mode == "hold"]
     assert hold, f"no hold after the kill; modes seen {sorted({m.mode for _, m in after})}"
     t_hold, first = hold[0]
     assert "arm" in first.reason  # held because the arm commands stopped
-    # The driver's own publish time of the state that reports hold, against the last arm
-    # command received (both on this machine's wall clock).
-    assert t_hold - last_cmd_s <= HOLD_DEADLINE_S + 0.02  # + one state period of slack
+    # The driver's own publish time of the state that reports hold, against arm_mapper's
+    # publish time of its last command (both this machine's wall clock): the robot side's
+    # reaction, not how late this (normal-priority) test process heard of it.
+    hold_after_s = (first.t_ns - last_sent_ns) * 1e-9
+    assert 0.0 < hold_after_s <= HOLD_DEADLINE_S, (
+        f"hold {hold_after_s * 1e3:.0f} ms after the last arm command (this process heard "
+        f"of it {(t_hold - last_cmd_s) * 1e3:.0f} ms after)")
     # and it does not move afterwards (arm joints within 2 mrad of where the hold began)
     q_hold = first.q_rad[:7]
     later = [m for t, m in after if t > t_hold]
