@@ -22,6 +22,7 @@ curled and together), which differ on every fibre.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -30,11 +31,13 @@ import numpy as np
 from common.human.hand import DOF_NAMES, HandModel, default_hand
 
 __all__ = [
+    "CALIBRATION_POSES",
     "FIBRE_NAMES",
     "GloveCalibration",
     "GloveCalibrationError",
     "GloveSimulator",
     "N_FIBRES",
+    "TwoPoseCalibrator",
     "calibrate_two_pose",
     "fibre_angles_rad",
     "q20_from_fibre_angles",
@@ -192,6 +195,60 @@ def calibrate_two_pose(
     gain = span / (a_fist - a_flat)
     offset = r_flat - gain * a_flat
     return GloveCalibration(gain=gain, offset=offset)
+
+
+CALIBRATION_POSES = ("flat", "fist")
+
+
+class TwoPoseCalibrator:
+    """The flat + fist calibration as an operator performs it: hold a pose, say which.
+
+    Every glove reading goes to :meth:`add`; :meth:`record` takes the mean of the newest
+    ``window`` readings as that pose. Once both poses are recorded, :meth:`record` returns the
+    calibration (and starts over, so a failed calibration is simply repeated).
+
+    Args:
+        window: readings averaged per pose (the newest ones).
+        model: the operator's hand model (default adult hand).
+    """
+
+    def __init__(self, window: int, model: HandModel | None = None) -> None:
+        if window < 1:
+            raise ValueError(f"calibration window must be >= 1 reading, got {window}")
+        self.model = model or default_hand()
+        self.recent: deque[np.ndarray] = deque(maxlen=window)
+        self.poses: dict[str, np.ndarray] = {}
+
+    def add(self, readings: np.ndarray) -> None:
+        """One glove reading (19 fibres, sensor units); copied."""
+        self.recent.append(np.array(readings, dtype=float))
+
+    def missing(self) -> tuple[str, ...]:
+        """The poses still to record, in order."""
+        return tuple(p for p in CALIBRATION_POSES if p not in self.poses)
+
+    def record(self, pose: str) -> GloveCalibration | None:
+        """Record the recent readings as ``pose`` ("flat" or "fist").
+
+        Returns:
+            The calibration once both poses are recorded, else None.
+
+        Raises:
+            GloveCalibrationError: an unknown pose, no reading yet, or fibres that read the
+                same in both poses (both poses are then discarded: repeat the calibration).
+        """
+        if pose not in CALIBRATION_POSES:
+            raise GloveCalibrationError(
+                f"glove calibration needs pose='flat' (flat hand, fingers spread) or "
+                f"pose='fist', got {pose!r}")
+        if not self.recent:
+            raise GloveCalibrationError("no glove reading received yet")
+        self.poses[pose] = np.mean(np.stack(self.recent), axis=0)
+        if self.missing():
+            return None
+        flat, fist = self.poses["flat"], self.poses["fist"]
+        self.poses.clear()
+        return calibrate_two_pose(flat, fist, self.model)
 
 
 class GloveSimulator:

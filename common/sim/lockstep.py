@@ -23,19 +23,19 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from common.force import ForceMapper
-from common.human.glove import GloveCalibration, calibrate_two_pose
+from common.human.glove import GloveCalibration, GloveCalibrationError, TwoPoseCalibrator
 from common.human.hand import default_hand
-from common.mapping.arm import ArmMapper
+from common.mapping.arm import ArmInputError, ArmMapper
 from common.mapping.hand import create_mapper, load_mapping
 from common.messages import SceneState
 from common.models import (
     HAND_MAPPER_JOINT_NAMES,
     ROBOT_JOINT_NAMES,
-    SLAVE_ARM_JOINT_NAMES,
     joint_limits_rad,
     velocity_limits_rad_s,
 )
-from common.safety import JointLimits, SafetyGuard
+from common.safety import SafetyGuard
+from common.safety.robot_guard import ARM_STREAM, HAND_STREAM, robot_guard, robot_streams
 from common.service_configs import (
     ArmMapperConfig,
     ForceMapperConfig,
@@ -109,24 +109,16 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
 
     rd = RobotDriverConfig(objects=list(crit.spec.objects))
     sim = RobotSim(rd.objects)
-    n = len(ROBOT_JOINT_NAMES)
-    q_rad = np.zeros(n)
+    q_rad = np.zeros(len(ROBOT_JOINT_NAMES))
     sim.read_q(q_rad)
-    index = {name: i for i, name in enumerate(ROBOT_JOINT_NAMES)}
-    slave = np.array([index[j] for j in SLAVE_ARM_JOINT_NAMES])
-    lo, hi = joint_limits_rad(ROBOT_JOINT_NAMES)
-    guard = SafetyGuard(JointLimits(lo, hi, ROBOT_JOINT_NAMES, rd.limit_margin_rad),
-                        velocity_limits_rad_s(ROBOT_JOINT_NAMES),
-                        {"arm": slave, "hand": [index[j] for j in HAND_MAPPER_JOINT_NAMES]},
-                        q_rad, hold_timeout_s=rd.hold_timeout_s,
-                        estop_timeout_s=rd.estop_timeout_s, speed_scale=rd.speed_scale,
-                        rearm_speed_fraction=rd.rearm_speed_fraction, now_s=0.0)
+    slave = np.array(robot_streams()[ARM_STREAM])
+    guard = robot_guard(rd, joint_limits_rad(ROBOT_JOINT_NAMES),
+                        velocity_limits_rad_s(ROBOT_JOINT_NAMES), q_rad, 0.0)
     guard.arm(q_rad, 0.0)  # `teleop up` arms the robot at start (auto_arm)
     sim.command(guard.command_rad)
 
-    glove_recent: deque[np.ndarray] = deque(maxlen=hm_cfg.calibration_samples)
+    glove = TwoPoseCalibrator(hm_cfg.calibration_samples, hand)
     imu_recent: deque[np.ndarray] = deque(maxlen=am_cfg.calibration_samples)
-    glove_poses: dict[str, np.ndarray] = {}
     glove_cal: GloveCalibration | None = None
     forces_n = np.zeros(15)
     poses = np.empty(7 * len(sim.scene_names))
@@ -137,14 +129,21 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
     def perform(ev: Event) -> None:
         """The control action the capture service would call, on the in-process pieces."""
         nonlocal glove_cal
+        ok = True
         if ev.action == "calibrate" and ev.args.get("what") == "imu":
-            arm_mapper.calibrate(np.stack(imu_recent))
+            try:  # as arm_mapper answers control/calibrate
+                arm_mapper.calibrate(np.stack(imu_recent))
+            except ArmInputError:
+                ok = False
         elif ev.action == "calibrate" and ev.args.get("what") == "glove":
-            glove_poses[str(ev.args["pose"])] = np.mean(np.stack(glove_recent), axis=0)
-            if {"flat", "fist"} <= glove_poses.keys():
-                glove_cal = calibrate_two_pose(glove_poses["flat"], glove_poses["fist"], hand)
-                glove_poses.clear()
-                hand_mapper.reset()
+            try:  # as hand_mapper answers control/calibrate
+                cal = glove.record(str(ev.args.get("pose", "")))
+            except GloveCalibrationError:
+                ok = False
+            else:
+                if cal is not None:
+                    glove_cal = cal
+                    hand_mapper.reset()
         elif ev.action == "clutch":
             if ev.args.get("engage", True):
                 arm_mapper.engage(q_robot_rad=q_rad[slave].copy())
@@ -154,7 +153,7 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
             guard.arm(q_rad, t_s)
         elif ev.action == "reset":
             guard.reset(t_s)
-        op.acknowledge(ev, True)
+        op.acknowledge(ev, ok)
 
     while t_s < duration_s:
         # what the operator sees and feels
@@ -171,23 +170,23 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
         sim.fingertip_forces_world_n(forces_n)
         obs.felt_force_n = force.update(forces_n.reshape(5, 3), t_s).copy()
         out = op.tick(obs)
-        glove_recent.append(out.glove_fibres)
+        glove.add(out.glove_fibres)
         imu_recent.append(out.imu_quats)
         for ev in out.events:
             perform(ev)
         # the mappers
         arm = arm_mapper.step(out.imu_quats)
         if arm.engaged and arm.status != "uncalibrated":
-            guard.submit("arm", arm.q_rad, t_s)
+            guard.submit(ARM_STREAM, arm.q_rad, t_s)
         else:
-            guard.keepalive("arm", t_s)
+            guard.keepalive(ARM_STREAM, t_s)
         if glove_cal is not None:
             q20 = glove_cal.q20(out.glove_fibres, hand)
             r = hand_mapper.map(hand.keypoints_m(q20), q20)
             if r.ok:
-                guard.submit("hand", r.q_rad[hand_out], t_s)
+                guard.submit(HAND_STREAM, r.q_rad[hand_out], t_s)
             else:
-                guard.keepalive("hand", t_s)
+                guard.keepalive(HAND_STREAM, t_s)
         # the robot: control ticks of one physics step each
         for _ in range(n_sub):
             t_s += sim.timestep_s

@@ -15,11 +15,15 @@ the mapper's warm start reset.
 from __future__ import annotations
 
 import logging
-from collections import deque
 
 import numpy as np
 
-from common.human.glove import GloveCalibration, GloveCalibrationError, calibrate_two_pose
+from common.human.glove import (
+    CALIBRATION_POSES,
+    GloveCalibration,
+    GloveCalibrationError,
+    TwoPoseCalibrator,
+)
 from common.human.hand import default_hand
 from common.mapping.hand import MappingConfigError, create_mapper, load_mapping
 from common.mapping.hand.vectors import S1
@@ -54,8 +58,7 @@ class HandMapperService(Service):
         self.hand = default_hand()
         self.calibration = (GloveCalibration.from_dict(cfg.glove_calibration)
                             if cfg.glove_calibration else None)
-        self._recent: deque[np.ndarray] = deque(maxlen=cfg.calibration_samples)
-        self._poses: dict[str, np.ndarray] = {}
+        self._calibrator = TwoPoseCalibrator(cfg.calibration_samples, self.hand)
         self._target = HandTarget(mode=cfg.mode)
         self._warned: set[str] = set()
         self.pub = self.node.publisher("robot/hand/target", HandTarget)
@@ -63,7 +66,7 @@ class HandMapperService(Service):
         if cfg.input == "glove":
             # every sample still feeds the calibration buffer, conflated or not
             self.node.subscriber("operator/glove", GloveSample, self._on_glove, conflate=True,
-                                 every=lambda m: self._recent.append(m.fibres.copy()))
+                                 every=lambda m: self._calibrator.add(m.fibres))
         else:
             self.node.subscriber("operator/hand_keypoints", HandKeypoints, self._on_keypoints,
                                  conflate=True)
@@ -108,24 +111,17 @@ class HandMapperService(Service):
             return ControlReply(ok=True, message="hand_mapper: keypoint input needs no "
                                 "calibration")
         pose = str(req.args.get("pose", ""))
-        if pose not in ("flat", "fist"):
-            return ControlReply(ok=False, message="hand_mapper: glove calibration needs "
-                                "pose='flat' (flat hand, fingers spread) or pose='fist'")
-        if not self._recent:
-            return ControlReply(ok=False, message="hand_mapper: no glove sample received yet; "
-                                "is capture publishing operator/glove?")
-        self._poses[pose] = np.mean(np.stack(self._recent), axis=0)
-        if len(self._poses) < 2:
-            other = "fist" if pose == "flat" else "flat"
-            return ControlReply(ok=True, message=f"hand_mapper: glove {pose} pose recorded on "
-                                f"{len(self._recent)} samples; now the {other} pose")
         try:
-            self.calibration = calibrate_two_pose(self._poses["flat"], self._poses["fist"],
-                                                  self.hand)
+            calibration = self._calibrator.record(pose)
         except GloveCalibrationError as exc:
-            self._poses.clear()
-            return ControlReply(ok=False, message=f"hand_mapper: {exc}")
-        self._poses.clear()
+            no_input = pose in CALIBRATION_POSES and not self._calibrator.recent
+            hint = "; is capture publishing operator/glove?" if no_input else ""
+            return ControlReply(ok=False, message=f"hand_mapper: {exc}{hint}")
+        if calibration is None:
+            return ControlReply(ok=True, message=f"hand_mapper: glove {pose} pose recorded on "
+                                f"{len(self._calibrator.recent)} samples; now the "
+                                f"{self._calibrator.missing()[0]} pose")
+        self.calibration = calibration
         self._warned.discard("uncalibrated")
         self.mapper.reset()
         return ControlReply(ok=True, message="hand_mapper: glove calibrated (flat + fist)")

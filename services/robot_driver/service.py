@@ -20,14 +20,14 @@ from common.messages import (
     RobotState,
     SceneState,
 )
-from common.models import HAND_MAPPER_JOINT_NAMES, ROBOT_JOINT_NAMES, SLAVE_ARM_JOINT_NAMES
+from common.models import ROBOT_JOINT_NAMES
 from common.robot_backend import BackendError, RobotBackend, create_backend
 from common.runtime import Service
-from common.safety import JointLimits, Mode, SafetyGuard, Transition, Verdict
+from common.safety import Mode, Transition, Verdict
+from common.safety.robot_guard import ARM_STREAM, HAND_STREAM, robot_guard
 
 log = logging.getLogger(__name__)
 
-ARM_STREAM, HAND_STREAM = "arm", "hand"
 _STOPPED = (Mode.HOLD, Mode.ESTOP)
 
 
@@ -84,17 +84,9 @@ class RobotDriverService(Service):
         backend.connect()
         self.backend = backend
         backend.read_state(self.q_rad, self.dq_rad_s)
-        lo, hi = backend.joint_limits_rad()
-        index = {n: i for i, n in enumerate(ROBOT_JOINT_NAMES)}
         now_s = time.monotonic()
-        self.guard = SafetyGuard(
-            JointLimits(lo, hi, ROBOT_JOINT_NAMES, cfg.limit_margin_rad),
-            backend.velocity_limits_rad_s(),
-            {ARM_STREAM: [index[j] for j in SLAVE_ARM_JOINT_NAMES],
-             HAND_STREAM: [index[j] for j in HAND_MAPPER_JOINT_NAMES]},
-            self.q_rad, hold_timeout_s=cfg.hold_timeout_s, estop_timeout_s=cfg.estop_timeout_s,
-            speed_scale=cfg.speed_scale, rearm_speed_fraction=cfg.rearm_speed_fraction,
-            now_s=now_s)
+        self.guard = robot_guard(cfg, backend.joint_limits_rad(), backend.velocity_limits_rad_s(),
+                                 self.q_rad, now_s)
         backend.command(self.guard.command_rad)
 
         self._state_due = _Schedule(cfg.state_rate_hz, now_s)

@@ -21,6 +21,7 @@ from common.human.glove import (
     GloveCalibration,
     GloveCalibrationError,
     GloveSimulator,
+    TwoPoseCalibrator,
     calibrate_two_pose,
     fibre_angles_rad,
     q20_from_fibre_angles,
@@ -220,6 +221,44 @@ def test_glove_calibration_serialises_and_names_dead_fibres():
     fist[FIBRE_NAMES.index("ring_pip")] = flat[FIBRE_NAMES.index("ring_pip")]
     with pytest.raises(GloveCalibrationError, match="ring_pip"):
         calibrate_two_pose(flat, fist)
+
+
+def test_two_pose_calibrator_averages_the_newest_readings_of_each_pose():
+    hand = default_hand()
+    sim = GloveSimulator(seed=5)
+    cal = TwoPoseCalibrator(window=20)
+    with pytest.raises(GloveCalibrationError, match="no glove reading"):
+        cal.record("flat")
+    with pytest.raises(GloveCalibrationError, match="pose='flat'"):
+        cal.record("thumbs_up")
+    for r in sim.read(np.tile(hand.pose("fist"), (50, 1))):  # older: must fall out
+        cal.add(r)
+    flat = sim.read(np.tile(hand.pose("flat"), (20, 1)))
+    for r in flat:
+        cal.add(r)
+    assert cal.record("flat") is None and cal.missing() == ("fist",)
+    fist = sim.read(np.tile(hand.pose("fist"), (20, 1)))
+    for r in fist:
+        cal.add(r)
+    got = cal.record("fist")
+    want = calibrate_two_pose(flat, fist)
+    np.testing.assert_allclose(got.gain, want.gain)
+    np.testing.assert_allclose(got.offset, want.offset)
+    assert cal.missing() == ("flat", "fist")  # starts over for the next calibration
+
+
+def test_two_pose_calibrator_discards_both_poses_after_a_dead_fibre():
+    hand = default_hand()
+    sim = GloveSimulator(seed=6)
+    cal = TwoPoseCalibrator(window=1)
+    cal.add(flat := sim.read(hand.pose("flat")))
+    cal.record("flat")
+    dead = sim.read(hand.pose("fist"))
+    dead[FIBRE_NAMES.index("index_mcp")] = flat[FIBRE_NAMES.index("index_mcp")]
+    cal.add(dead)
+    with pytest.raises(GloveCalibrationError, match="index_mcp"):
+        cal.record("fist")
+    assert cal.missing() == ("flat", "fist")  # repeat from the start, not half-recorded
 
 
 # ---------------------------------------------------------------------------- arm

@@ -248,3 +248,36 @@ def test_a_stall_with_nothing_queued_still_holds_right_after_the_grace():
         g.update(t)
     assert g.mode is Mode.HOLD
     assert 0.01 <= t - t_wake <= 0.01 + DT + 1e-9
+
+
+def test_robot_guard_takes_its_streams_and_timeouts_from_the_driver_config():
+    from common.models import (
+        HAND_MAPPER_JOINT_NAMES,
+        ROBOT_JOINT_NAMES,
+        SLAVE_ARM_JOINT_NAMES,
+        joint_limits_rad,
+        velocity_limits_rad_s,
+    )
+    from common.safety.robot_guard import ARM_STREAM, HAND_STREAM, robot_guard
+    from common.service_configs import RobotDriverConfig
+
+    cfg = RobotDriverConfig(hold_timeout_s=0.04, estop_timeout_s=0.5)
+    q0 = np.zeros(len(ROBOT_JOINT_NAMES))
+    g = robot_guard(cfg, joint_limits_rad(ROBOT_JOINT_NAMES),
+                    velocity_limits_rad_s(ROBOT_JOINT_NAMES), q0, 0.0)
+    names = np.array(ROBOT_JOINT_NAMES)
+    assert list(names[g.streams[ARM_STREAM]]) == list(SLAVE_ARM_JOINT_NAMES)
+    assert list(names[g.streams[HAND_STREAM]]) == list(HAND_MAPPER_JOINT_NAMES)
+    g.arm(q0, 0.0)
+    arm_q, hand_q = q0[g.streams[ARM_STREAM]], q0[g.streams[HAND_STREAM]]
+
+    def feed(t):
+        g.submit(ARM_STREAM, arm_q, t)
+        g.submit(HAND_STREAM, hand_q, t)
+
+    last = run(g, 0.0, 0.2, feed)
+    assert g.mode is Mode.RUNNING
+    run(g, last, last + 0.03)  # within the config's 40 ms, not the 100 ms default
+    assert g.mode is Mode.RUNNING
+    run(g, last + 0.03, last + 0.045)
+    assert g.mode is Mode.HOLD
