@@ -27,7 +27,15 @@ from collections.abc import Sequence
 import numpy as np
 
 from common.runtime import granted_realtime_priority
-from services.up import STACK_SERVICES, Monitor, Stack, free_base_port
+from services.up import (
+    STACK_SERVICES,
+    Monitor,
+    Stack,
+    build_extra,
+    free_base_port,
+    parser,
+    realtime_priority_arg,
+)
 
 GOAL_E2E_P99_MS = 5.0  # issue 7: e2e p99 ≤ 5 ms at 100 Hz on a 2-core machine
 _CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -46,14 +54,10 @@ def measure(rate_hz: float, duration_s: float, warmup_timeout_s: float, rig: str
     """Run the stack at ``rate_hz`` and measure for ``duration_s`` once targets flow;
     ``realtime_priority`` > 0 runs every service under SCHED_FIFO at that priority."""
     base_port = free_base_port(len(STACK_SERVICES) + 1)
-    extra = {s: [] for s in STACK_SERVICES}
-    if realtime_priority:
-        for s in STACK_SERVICES:
-            extra[s] += ["--set", f"realtime_priority={realtime_priority}"]
-    extra["robot_driver"] += ["--set", "auto_arm=true", "--set", 'objects=["bottle"]']
-    extra["capture"] += ["--set", f"glove_rate_hz={rate_hz}", "--set", f"imu_rate_hz={rate_hz}",
-                         "--set", 'device.task="grasp_bottle"', "--set", "device.hold_s=600"]
-    extra["exoskeleton_driver"] += ["--set", "simulate_device=true"]
+    # the stack `teleop up --task grasp_bottle` starts, its operator holding on for the window
+    extra = build_extra(parser().parse_args([
+        "--task", "grasp_bottle", "--rate", str(rate_hz),
+        "--realtime-priority", str(realtime_priority), "--set", "capture.device.hold_s=600"]))
     stack = Stack(rig, base_port, extra, log_dir=log_dir)
     stack.start()
     monitor = Monitor(rig, base_port, rates=False)
@@ -106,7 +110,7 @@ def run(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--rates", default="100,500", help="capture rates to run [Hz]")
     p.add_argument("--rig", default=f"bench{os.getpid()}", help="rig name (default unique)")
     p.add_argument("--log-dir", help="service logs (default a temporary folder)")
-    p.add_argument("--realtime-priority", type=int, default=10, metavar="N",
+    p.add_argument("--realtime-priority", type=realtime_priority_arg, default=10, metavar="N",
                    help="SCHED_FIFO priority of the services (default 10, where the OS allows "
                         "it; 0: the normal scheduler only). A 100 Hz run under the normal "
                         "scheduler is measured too, for comparison")

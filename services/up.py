@@ -301,7 +301,20 @@ class Monitor:
         close_session(self.session)
 
 
-def _parser() -> argparse.ArgumentParser:
+def realtime_priority_arg(text: str) -> int:
+    """argparse type of ``--realtime-priority``: 0 (normal scheduler) or a SCHED_FIFO priority."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected 0 (the normal scheduler) or a SCHED_FIFO priority 1-99")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    """``teleop up``'s command line (the pipeline benchmark builds its stacks with it too)."""
     p = argparse.ArgumentParser(prog="teleop up", description=__doc__.splitlines()[0])
     p.add_argument("--task", help="run a scripted task: grasp_bottle, pinch_phone, "
                                   "stack_blocks, grasp_<object>")
@@ -321,7 +334,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", "-q", action="store_true", help="no status line")
     p.add_argument("--without", action="append", default=[], choices=STACK_SERVICES,
                    metavar="SERVICE", help="do not start SERVICE (e.g. run it yourself)")
-    p.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+    p.add_argument("--realtime-priority", type=realtime_priority_arg, default=0, metavar="N",
                    help="run every service under SCHED_FIFO priority N (1-99; needs root or "
                         "CAP_SYS_NICE): the loop's latency tails stop depending on other load "
                         "(default 0: the normal scheduler)")
@@ -353,7 +366,7 @@ def build_extra(args: argparse.Namespace) -> dict[str, list[str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     if args.task:
         try:
             task_objects(args.task)
