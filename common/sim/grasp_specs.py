@@ -65,13 +65,28 @@ class GraspSpec:
 
 
 _TOP_XY_M = (0.68, 0.0)
+# The flashlight lies with its body's axis 24 mm above the table at the balance point (origin
+# 23 mm up, tilted 2 deg by the wider head); body radius 20 mm.
+_FLASHLIGHT_AXIS_M = 0.024
+# It is pinched 6 mm (0.3 radius) below that axis, as people pinch a pen lying on a table: a
+# pinch chord under the axis squeezes the body up into the fingers, one above it squeezes it
+# out downwards. At the axis, the hybrid fingertips (the thumb placed by eq 1's thumb ->
+# finger vectors relative to the robot's other fingers, not by its wrist -> tip vector) closed
+# on a chord above it: in the 4 of seeds 0-6 that dropped the body, thumb and index both
+# touched it 5-8 mm above its axis (force-weighted, at the start of the hold; direct
+# Cartesian -5 to +3 mm, hybrid's 3 holds -1 to +4 mm), and it crept out after 2.9-4.6 s.
+# Seeds 0-41, at the axis / 6 mm below: hybrid 24/42 / 40/42, direct Cartesian 42/42 / 39/42
+# (0.017-0.019 m alike; lower, the opposed thumb of the arriving hand lands on the 26 mm head
+# when the drawn placement error is low: the 3 direct Cartesian misses).
+_FLASHLIGHT_PINCH_BELOW_AXIS_M = 0.006
 GRASP_SPECS: dict[str, GraspSpec] = {
     s.name: s
     for s in (
         # Precision grasps: fingertips on a small object, from above.
         GraspSpec("red_block", "red_block", "precision", "pinch_index", "top", 0.03, 0.06,
                   xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),
-        GraspSpec("flashlight", "flashlight", "precision", "pinch_index", "top", 0.024, 0.04,
+        GraspSpec("flashlight", "flashlight", "precision", "pinch_index", "top",
+                  _FLASHLIGHT_AXIS_M - _FLASHLIGHT_PINCH_BELOW_AXIS_M, 0.04,
                   hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.027, 0.0)),
         GraspSpec("green_block", "green_block", "precision", "tripod", "top", 0.03, 0.06,
                   xy_m=_TOP_XY_M, symmetry_rad=math.pi / 2),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -115,6 +116,24 @@ def test_tripod_with_the_thumb_opposed_on_the_reach_lifts_the_block():
     flat = with_config(runner, precision_thumb_opposed=False).run("green_block",
                                                                   "direct_cartesian", 0)
     assert not flat.success and flat.tips_in_contact < 3, flat
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_flashlight_is_pinched_below_its_axis_and_held(seed):
+    """Pinched at its axis, the hybrid fingertips closed on a chord 5-8 mm above it and the
+    body crept out of the pinch after 2.9 s of the 5 s hold (these seeds); pinched 6 mm below
+    it, the squeeze pushes it up into the fingers. The placement is the same for every method:
+    direct Cartesian holds it too."""
+    spec = GRASP_SPECS["flashlight"]
+    axis_m = 0.024  # the body's axis at the balance point, lying on the table
+    assert spec.grasp_height_m <= axis_m - 0.005
+    runner = GraspTrialRunner()
+    for mode in ("hybrid", "direct_cartesian"):
+        res = runner.run(spec, mode, seed)
+        assert res.success and res.tips_in_contact == 2, res
+    at_axis = runner.run(replace(spec, grasp_height_m=axis_m), "hybrid", seed)
+    # The check sees what the lower pinch fixes: lifted, then dropped before the 5 s.
+    assert at_axis.max_lift_m >= 0.05 and not at_axis.success, at_axis
 
 
 def test_feedback_stops_each_digit_at_its_own_touch_and_the_cup_is_still_lifted():
