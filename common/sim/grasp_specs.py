@@ -74,7 +74,7 @@ _FLASHLIGHT_AXIS_M = 0.024
 # finger vectors relative to the robot's other fingers, not by its wrist -> tip vector) closed
 # on a chord above it: in the 4 of seeds 0-6 that dropped the body, thumb and index both
 # touched it 5-8 mm above its axis (force-weighted, at the start of the hold; direct
-# Cartesian -5 to +3 mm, hybrid's 3 holds -1 to +4 mm), and it crept out after 2.9-4.6 s.
+# Cartesian -5 to +3 mm, hybrid's 3 holds -1 to +4 mm), and it crept out after 2.9-4.7 s.
 # Seeds 0-41, at the axis / 6 mm below: hybrid 24/42 / 40/42, direct Cartesian 42/42 / 39/42
 # (0.017-0.019 m alike; lower, the opposed thumb of the arriving hand lands on the 26 mm head
 # when the drawn placement error is low: the 3 direct Cartesian misses).
