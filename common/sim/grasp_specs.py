@@ -82,6 +82,32 @@ GRASP_SPECS: dict[str, GraspSpec] = {
                   standoff_m=0.006, yaw0_rad=math.pi / 2),  # broad face toward the palm
         GraspSpec("wine_glass", "wine_glass", "power", "power", "side", 0.13, 0.084,
                   standoff_m=0.006, yaw_matters=False),
+        # The other rigid objects of Fig. 10, for the services loop's simulated operator
+        # (common.sim.operator_tasks); the Fig. 6 trials do not run them.
+        # The phone flat on the table: thumb against index and middle across its width.
+        GraspSpec("phone", "phone", "precision", "tripod", "top", 0.006, 0.076,
+                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M),
+        # The cleanser bottle by the top of its narrow faces, from above: wrapped from the
+        # side without an opposed thumb, the loop operator's fingers pushed it off the palm.
+        GraspSpec("cleanser_bottle_top", "cleanser_bottle", "precision", "pinch_index", "top",
+                  0.19, 0.056, hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M),
+        # The hammer lying on the table: across the handle at the balance point (the head
+        # is heavier: the centre of mass is 8.4 cm toward it from the handle's middle).
+        GraspSpec("hammer", "hammer", "precision", "pinch_index", "top", 0.02, 0.032,
+                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.084, 0.0)),
+        # The glasses lying open: across one lens, along the frame.
+        GraspSpec("glasses", "glasses", "precision", "pinch_index", "top", 0.004, 0.056,
+                  xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.034)),
+        # The headphones lying flat: across the band, at the middle of one of its segments
+        # (turned 0.37 rad from the cups' line).
+        GraspSpec("headphones", "headphones", "precision", "pinch_index", "top", 0.018, 0.012,
+                  hand_yaw_rad=0.37, xy_m=_TOP_XY_M, grasp_offset_m=(-0.0839, 0.0325)),
+        # The binoculars lying on the table: one tube by its two end faces.
+        GraspSpec("binoculars", "binoculars", "precision", "pinch_index", "top", 0.032, 0.13,
+                  xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.036)),
+        # The teapot by the rim of its lid, from above.
+        GraspSpec("teapot", "teapot", "precision", "pinch_index", "top", 0.13, 0.06,
+                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, yaw_matters=False),
         # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
         # diagonally, the little fingertip touched them on the way (cup, seed 1000: 1.8 N
         # felt at the first frame of the closure), so the operator with feedback did not

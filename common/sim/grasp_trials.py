@@ -34,6 +34,7 @@ import numpy as np
 
 from common.force import ForceLawParams, force_law_n
 from common.human.hand import DOF_NAMES, FINGERS, TIP_KEYPOINTS, HandModel, default_hand
+from common.human.preshape import open_thumb_opposed
 from common.models.robot import (
     ARM_ACTUATOR_NAMES,
     ARM_JOINT_NAMES,
@@ -225,9 +226,7 @@ def _start_pose(hand: HandModel, spec: GraspSpec, cfg: TrialConfig) -> np.ndarra
     if spec.human_pose != "power":
         if not cfg.precision_thumb_opposed:
             return q_open
-        q = q_open.copy()
-        q[0] = _final_pose(hand, spec, cfg.alpha)[0]
-        return q
+        return open_thumb_opposed(hand, _final_pose(hand, spec, cfg.alpha))
     if cfg.power_preshape_m <= 0.0:
         return q_open
     d_contact = power_contact_diameter_m(hand, spec.width_m / cfg.alpha)

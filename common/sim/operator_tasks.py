@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.human.hand import HandModel
+from common.human.preshape import open_thumb_opposed
 from common.models.casia_hand import PALM_CENTER_POS_M
 from common.sim.grasp_specs import GRASP_SPECS
 from common.sim.operator import Event, Observation, OperatorParams, SimOperator
@@ -42,6 +43,7 @@ __all__ = [
     "Step",
     "WaitFor",
     "build_task",
+    "grasp_spec_name",
     "power_grasp_pose",
     "side_grasp_frame",
     "top_pinch_frame",
@@ -381,12 +383,15 @@ class ObjectInfo:
         grasp_height_m: height of the grasp point above the object's reported position [m].
         grip: "power" (wrap the hand around it) or "pinch" (thumb against index).
         diameter_m: size to shape a power grasp for [m].
+        spec: the ``GRASP_SPECS`` entry the operator grasps it as (None: the object's
+            name); a pinch whose spec approaches from the top is picked from above.
     """
 
     half_width_m: float
     grasp_height_m: float = 0.0
     grip: str = "power"
     diameter_m: float = 0.07
+    spec: str | None = None
 
 
 #: Sizes a person would estimate by eye. Names are robot/scene object names.
@@ -399,10 +404,18 @@ OBJECTS: dict[str, ObjectInfo] = {
     "red_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
     "green_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
     "yellow_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
-    "cleanser_bottle": ObjectInfo(half_width_m=0.028, diameter_m=0.056),
+    # pinched from above by the top of its narrow faces (GRASP_SPECS["cleanser_bottle_top"])
+    "cleanser_bottle": ObjectInfo(half_width_m=0.028, grip="pinch", diameter_m=0.056,
+                                  spec="cleanser_bottle_top"),
     # lying on the table: pinched from above across its body at the balance point
     "flashlight": ObjectInfo(half_width_m=0.02, grip="pinch", diameter_m=0.04),
     "wine_glass": ObjectInfo(half_width_m=0.042, grasp_height_m=0.13, diameter_m=0.084),
+    # the rest of Fig. 10's rigid objects, all pinched from above (their GRASP_SPECS say where)
+    "hammer": ObjectInfo(half_width_m=0.016, grip="pinch", diameter_m=0.032),
+    "glasses": ObjectInfo(half_width_m=0.028, grip="pinch", diameter_m=0.056),
+    "headphones": ObjectInfo(half_width_m=0.006, grip="pinch", diameter_m=0.012),
+    "binoculars": ObjectInfo(half_width_m=0.065, grip="pinch", diameter_m=0.13),
+    "teapot": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
     "cup": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
 }
 
@@ -495,14 +508,17 @@ def top_pinch_frame(name: str, close_dir_wrist: np.ndarray, pitch_rad: float = 0
 
 def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
                      back_m: float = 0.0, offset_m: tuple[float, float] = (0.0, 0.0),
-                     height_m: float | None = None) -> TargetFn:
+                     height_m: float | None = None, as_seen: bool = False) -> TargetFn:
     """Palm-centre target that puts the operator's pinch point on object ``name``.
 
     ``grip_wrist_m`` is where the object sits in the operator's pinch, scaled to the robot
     hand (robot wrist frame [m]). The object's point is ``offset_m`` from its origin in its
     horizontal frame [m] (a balance point) at ``height_m`` above the table top [m] (None: the
     origin's height); ``back_m`` backs the hand off along its dorsal axis (the pre-grasp
-    above the object). The frame is chosen once, when the step starts.
+    above the object). The frame is chosen once, when the step starts. ``as_seen`` aims
+    with the robot palm frame as the operator sees it now rather than the chosen one: the
+    pinch point is 20 cm from the palm centre, so a palm turned 10° from the wanted frame
+    (what the loop leaves) puts it 3-5 cm off; a person watching the fingers corrects that.
     """
     memo: dict[str, np.ndarray] = {}
 
@@ -515,7 +531,7 @@ def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
             if rot is None:
                 return None
             memo["rot"] = rot
-        R = memo["rot"]
+        R = obs.hand_rot if as_seen and obs.hand_rot is not None else memo["rot"]
         yaw = _heading_rad(pose[3:7])
         c, s = np.cos(yaw), np.sin(yaw)
         point = np.asarray(pose[:3], float) + np.array(
@@ -538,8 +554,7 @@ def _top_pinch_steps(name: str, hand: HandModel, spec_name: str, prefix: str = "
 
     spec = GRASP_SPECS[spec_name]
     pinch = hand.pose(spec.human_pose)
-    open_opposed = hand.pose("open")
-    open_opposed[0] = pinch[0]  # thumb turned into opposition, as a person reaching to pinch
+    open_opposed = open_thumb_opposed(hand, pinch)
     grip_h_m, close_dir = human_grasp_frame(hand, spec, 1.0 / ROBOT_TO_HUMAN_SCALE)
     grip_m = grip_h_m / ROBOT_TO_HUMAN_SCALE
     frame = top_pinch_frame(name, close_dir, spec.hand_pitch_rad, spec.symmetry_rad,
@@ -549,8 +564,8 @@ def _top_pinch_steps(name: str, hand: HandModel, spec_name: str, prefix: str = "
         ShapeHand(f"{prefix}open", open_opposed, 0.6),
         Reach(f"{prefix}approach", _top_pinch_point(name, grip_m, frame, back_m=0.08, **where),
               tol_m=0.02, orient=frame),
-        Reach(f"{prefix}reach", _top_pinch_point(name, grip_m, frame, **where), tol_m=0.01,
-              settle_s=0.4, speed_scale=0.5),
+        Reach(f"{prefix}reach", _top_pinch_point(name, grip_m, frame, as_seen=True, **where),
+              tol_m=0.01, settle_s=0.4, speed_scale=0.5, track=True),
         CloseHand(f"{prefix}pinch", pinch, duration_s=1.2),
         Hold(f"{prefix}settle_grip", 0.4),
     ]
@@ -694,17 +709,23 @@ def _stack_steps(hand: HandModel, pairs: tuple[tuple[str, str], ...], block_m: f
     return steps
 
 
-def _pinched_from_above(name: str) -> bool:
-    """Objects the operator picks up with a pinch from above (the Fig. 6 precision grasps)."""
+def grasp_spec_name(name: str) -> str:
+    """The ``GRASP_SPECS`` entry the operator grasps object ``name`` as."""
     info = OBJECTS.get(name)
-    spec = GRASP_SPECS.get(name)
+    return name if info is None or info.spec is None else info.spec
+
+
+def _pinched_from_above(name: str) -> bool:
+    """Objects the operator picks up with a pinch from above (as the Fig. 6 precision grasps)."""
+    info = OBJECTS.get(name)
+    spec = GRASP_SPECS.get(grasp_spec_name(name))
     return info is not None and info.grip == "pinch" and spec is not None \
         and spec.approach == "top"
 
 
 def _top_pinch_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float
                            ) -> list[Step]:
-    return _top_pinch_steps(name, hand, name) + [
+    return _top_pinch_steps(name, hand, grasp_spec_name(name)) + [
         MoveBy("lift", (0.0, 0.0, lift_m), tol_m=0.015, timeout_s=12.0, speed_scale=0.4),
         Hold("hold", hold_s),
     ]

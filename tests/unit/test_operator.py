@@ -339,3 +339,59 @@ def test_top_pinch_targets_use_the_palm_centre_where_the_robot_model_has_it():
     assert model.body(int(site.bodyid[0])).name == "palm"
     np.testing.assert_allclose(site.pos, PALM_CENTER_IN_WRIST_M, atol=1e-9)
     np.testing.assert_allclose(site.quat, [1.0, 0.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_every_rigid_object_of_fig10_has_a_script_that_builds_and_lifts():
+    """Fig. 10's rigid rate is over the ten objects: each needs an operator task the loop
+    benchmark finds (``benchmarks.experiments.loop.rigid_tasks``) that builds and ends by
+    lifting and holding."""
+    from benchmarks.experiments.loop import rigid_tasks
+    from common.models.scene import RIGID_OBJECTS
+
+    params, hand = OperatorParams(), default_hand()
+    tasks = rigid_tasks()
+    assert sorted(tasks) == sorted(RIGID_OBJECTS)
+    for name in RIGID_OBJECTS:
+        assert tasks[name] in TASK_NAMES, (name, tasks[name])
+        steps = [s.name for s in build_task(tasks[name], params, hand)]
+        assert steps[-2:] == ["lift", "hold"], (name, steps)
+
+
+def test_each_rigid_object_is_grasped_the_way_its_grasp_spec_says():
+    """The route of a ``grasp_<object>`` script is its ``GRASP_SPECS`` entry's approach:
+    top -> open with the thumb opposed, above, reach, pinch to the spec's human pose; side ->
+    preshape, wrap, feel the grip. The spec must be of that object."""
+    from common.human.preshape import open_thumb_opposed
+    from common.models.scene import RIGID_OBJECTS
+    from common.sim.grasp_specs import GRASP_SPECS
+    from common.sim.operator_tasks import CloseHand, ShapeHand, grasp_spec_name
+
+    params, hand = OperatorParams(), default_hand()
+    top = ["open", "approach", "reach", "pinch", "settle_grip", "lift", "hold"]
+    for name in RIGID_OBJECTS:
+        spec = GRASP_SPECS[grasp_spec_name(name)]
+        assert spec.obj == name, (name, spec)
+        steps = build_task(f"grasp_{name}", params, hand, calibrate=False)
+        names = [s.name for s in steps]
+        if spec.approach == "top":
+            assert names == top, (name, names)
+            pinch = hand.pose(spec.human_pose)
+            by_name = {s.name: s for s in steps}
+            assert isinstance(by_name["pinch"], CloseHand)
+            np.testing.assert_allclose(by_name["pinch"].q20_goal, pinch)
+            opened = by_name["open"]
+            assert isinstance(opened, ShapeHand)
+            np.testing.assert_allclose(opened.q20_goal, open_thumb_opposed(hand, pinch))
+        else:
+            assert spec.approach == "side" and {"preshape", "grasp", "feel_grip"} <= set(names)
+            assert "pinch" not in names, (name, names)
+
+
+def test_the_reach_to_pinch_pose_is_the_open_hand_with_the_grasps_thumb_opposition():
+    from common.human.preshape import open_thumb_opposed
+
+    hand = default_hand()
+    pinch, q_open = hand.pose("pinch_index"), hand.pose("open")
+    q = open_thumb_opposed(hand, pinch)
+    assert q[0] == pinch[0] and q[0] != q_open[0]
+    np.testing.assert_array_equal(q[1:], q_open[1:])
