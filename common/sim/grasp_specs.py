@@ -8,7 +8,7 @@ capture process that only scripts tasks need not load the trial runner.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 __all__ = ["GRASP_SPECS", "GraspSpec"]
 
@@ -84,30 +84,40 @@ GRASP_SPECS: dict[str, GraspSpec] = {
                   standoff_m=0.006, yaw_matters=False),
         # The other rigid objects of Fig. 10, for the services loop's simulated operator
         # (common.sim.operator_tasks); the Fig. 6 trials do not run them.
-        # The phone flat on the table: thumb against index and middle across its width.
-        GraspSpec("phone", "phone", "precision", "tripod", "top", 0.006, 0.076,
-                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M),
+        # The phone flat on the table: across its width, the fingertips 9 mm above the table
+        # (the phone is 12 mm thick) and tipped down 0.3 rad, so that they meet its edges
+        # before the table. The tripod did not lift it, nor the pinch at 0.6 rad (whose index
+        # stopped on the table); along its length, the reach timed out.
+        GraspSpec("phone", "phone", "precision", "pinch_index", "top", 0.009, 0.076,
+                  hand_yaw_rad=math.pi / 2, hand_pitch_rad=0.3, xy_m=_TOP_XY_M),
         # The cleanser bottle by the top of its narrow faces, from above: wrapped from the
         # side without an opposed thumb, the loop operator's fingers pushed it off the palm.
         GraspSpec("cleanser_bottle_top", "cleanser_bottle", "precision", "pinch_index", "top",
                   0.19, 0.056, hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M),
-        # The hammer lying on the table: across the handle at the balance point (the head
-        # is heavier: the centre of mass is 8.4 cm toward it from the handle's middle).
-        GraspSpec("hammer", "hammer", "precision", "pinch_index", "top", 0.02, 0.032,
-                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.084, 0.0)),
-        # The glasses lying open: across one lens, along the frame.
+        # The hammer lying on the table: by its head, across the head's thickness, closing
+        # along the handle, beside it (3.5 cm off the axis): the centre of mass (8.4 cm from
+        # the handle's middle toward the head) is then 3.5 cm from the pinch line. Across the
+        # handle at the balance point, the thumb landed on the head, 3.4 cm away.
+        GraspSpec("hammer", "hammer", "precision", "pinch_index", "top", 0.02, 0.044,
+                  xy_m=_TOP_XY_M, grasp_offset_m=(0.14, 0.035)),
+        # The glasses lying open: across one lens, along the frame, the fingers tipped down
+        # 0.3 rad as for the other low objects (not tried at 0.6).
         GraspSpec("glasses", "glasses", "precision", "pinch_index", "top", 0.004, 0.056,
-                  xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.034)),
-        # The headphones lying flat: across the band, at the middle of one of its segments
-        # (turned 0.37 rad from the cups' line).
-        GraspSpec("headphones", "headphones", "precision", "pinch_index", "top", 0.018, 0.012,
-                  hand_yaw_rad=0.37, xy_m=_TOP_XY_M, grasp_offset_m=(-0.0839, 0.0325)),
+                  hand_pitch_rad=0.3, xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.034)),
+        # The headphones lying flat: one ear cup across its diameter, along the cups' line,
+        # which passes 2 cm from the centre of mass. Across the 1.2 cm band, the index
+        # landed on the cup 5 cm away.
+        GraspSpec("headphones", "headphones", "precision", "pinch_index", "top", 0.018, 0.08,
+                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.085)),
         # The binoculars lying on the table: one tube by its two end faces.
         GraspSpec("binoculars", "binoculars", "precision", "pinch_index", "top", 0.032, 0.13,
                   xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.036)),
-        # The teapot by the rim of its lid, from above.
+        # The teapot by the rim of its lid, from above, the fingers tipped down 0.3 rad: at
+        # 0.6 the closing line falls 22° toward the index, which met the pot's shoulder
+        # below the lid while the thumb was on the lid's top.
         GraspSpec("teapot", "teapot", "precision", "pinch_index", "top", 0.13, 0.06,
-                  hand_yaw_rad=math.pi / 2, xy_m=_TOP_XY_M, yaw_matters=False),
+                  hand_yaw_rad=math.pi / 2, hand_pitch_rad=0.3, xy_m=_TOP_XY_M,
+                  yaw_matters=False),
         # Non-rigid objects (Fig. 10), power-grasped from the side, straight in: coming in
         # diagonally, the little fingertip touched them on the way (cup, seed 1000: 1.8 N
         # felt at the first frame of the closure), so the operator with feedback did not
@@ -119,3 +129,9 @@ GRASP_SPECS: dict[str, GraspSpec] = {
                   diagonal_approach=False),
     )
 }
+# The flashlight as the loop's operator pinches it: the trials' "flashlight" with the fingers
+# tipped down 0.3 rad instead. At 0.6 the thumb closed on the top of the lying body and the
+# index under it: the body rolled away (or, aimed with the palm as seen, turned out of the
+# fingers after 4.9 s of the 5 s hold).
+GRASP_SPECS["flashlight_level"] = replace(GRASP_SPECS["flashlight"], name="flashlight_level",
+                                          hand_pitch_rad=0.3)

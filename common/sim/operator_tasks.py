@@ -407,8 +407,10 @@ OBJECTS: dict[str, ObjectInfo] = {
     # pinched from above by the top of its narrow faces (GRASP_SPECS["cleanser_bottle_top"])
     "cleanser_bottle": ObjectInfo(half_width_m=0.028, grip="pinch", diameter_m=0.056,
                                   spec="cleanser_bottle_top"),
-    # lying on the table: pinched from above across its body at the balance point
-    "flashlight": ObjectInfo(half_width_m=0.02, grip="pinch", diameter_m=0.04),
+    # lying on the table: pinched from above across its body at the balance point, the
+    # pinch levelled (GRASP_SPECS["flashlight_level"])
+    "flashlight": ObjectInfo(half_width_m=0.02, grip="pinch", diameter_m=0.04,
+                             spec="flashlight_level"),
     "wine_glass": ObjectInfo(half_width_m=0.042, grasp_height_m=0.13, diameter_m=0.084),
     # the rest of Fig. 10's rigid objects, all pinched from above (their GRASP_SPECS say where)
     "hammer": ObjectInfo(half_width_m=0.016, grip="pinch", diameter_m=0.032),

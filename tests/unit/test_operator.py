@@ -395,3 +395,31 @@ def test_the_reach_to_pinch_pose_is_the_open_hand_with_the_grasps_thumb_oppositi
     q = open_thumb_opposed(hand, pinch)
     assert q[0] == pinch[0] and q[0] != q_open[0]
     np.testing.assert_array_equal(q[1:], q_open[1:])
+
+
+def test_the_pinch_reach_aims_with_the_robot_palm_as_the_operator_sees_it():
+    """The pinch point is ~20 cm from the palm centre: the loop left the palm 10-14° off the
+    wanted frame and the fingers closed 3-5 cm beside the object. The reach therefore aims
+    with the palm frame seen now (and keeps re-aiming); the approach above does not need to."""
+    from common.rotations import quat_from_axis_angle, quat_to_matrix
+
+    params, hand = OperatorParams(), default_hand()
+    steps = {s.name: s for s in build_task("grasp_red_block", params, hand, calibrate=False)}
+    op = SimOperator(list(steps.values()), params, hand=hand)
+    block = np.array([0.55, 0.0, 0.03, 1.0, 0.0, 0.0, 0.0])
+    table = np.array([0.33, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+    def aims(step_name: str, turn_rad: float) -> np.ndarray:
+        step = build_task("grasp_red_block", params, hand, calibrate=False)
+        reach = {s.name: s for s in step}[step_name]
+        wanted = steps["approach"].orient(op, Observation(t_s=0.0, objects={"red_block": block}))
+        seen = quat_to_matrix(quat_from_axis_angle(np.array([0.0, 1.0, 0.0]),
+                                                   np.array(turn_rad))) @ wanted
+        obs = Observation(t_s=0.0, objects={"red_block": block, "table": table},
+                          hand_pos_m=np.array([0.5, 0.0, 0.2]), hand_rot=seen)
+        return np.asarray(reach.target(op, obs))
+
+    assert steps["reach"].track
+    moved = np.linalg.norm(aims("reach", np.radians(10.0)) - aims("reach", 0.0))
+    assert 0.02 < moved < 0.05
+    assert np.linalg.norm(aims("approach", np.radians(10.0)) - aims("approach", 0.0)) < 1e-9
