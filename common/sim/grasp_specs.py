@@ -101,7 +101,8 @@ GRASP_SPECS: dict[str, GraspSpec] = {
         GraspSpec("hammer", "hammer", "precision", "pinch_index", "top", 0.02, 0.044,
                   xy_m=_TOP_XY_M, grasp_offset_m=(0.14, 0.035)),
         # The glasses lying open: across one lens, along the frame, the fingers tipped down
-        # 0.3 rad as for the other low objects (not tried at 0.6).
+        # 0.3 rad. Not lifted through the loop: 4 mm above the table the fingertips have
+        # nothing to close on (at 0.6 and 0.9 rad a digit felt the table at once).
         GraspSpec("glasses", "glasses", "precision", "pinch_index", "top", 0.004, 0.056,
                   hand_pitch_rad=0.3, xy_m=_TOP_XY_M, grasp_offset_m=(0.0, 0.034)),
         # The headphones lying flat: one ear cup across its diameter, along the cups' line,
