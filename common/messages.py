@@ -696,7 +696,9 @@ class SceneState(Message):
             raise MessageError("SceneState", "poses", f"{len(self.poses)} values for "
                                                       f"{len(self.names)} names (need 7 each)")
         quats = np.asarray(self.poses, dtype=float).reshape(-1, 7)[:, 3:]
-        if len(quats) and (np.abs(np.linalg.norm(quats, axis=1) - 1) > QUAT_NORM_TOLERANCE).any():
+        with np.errstate(over="ignore"):  # a huge component: an infinite norm, rejected
+            norms = np.linalg.norm(quats, axis=1)
+        if len(quats) and (np.abs(norms - 1) > QUAT_NORM_TOLERANCE).any():
             raise MessageError("SceneState", "poses", "object quaternion is not unit")
 
 
