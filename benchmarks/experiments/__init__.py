@@ -118,7 +118,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="run the Fig. 10 rigid and stacking tasks through `teleop up` "
                         "(default on, off with --quick)")
     p.add_argument("--no-loop", dest="loop", action="store_false")
-    p.add_argument("--loop-trials", type=int, default=1, help="`teleop up` runs per task")
+    p.add_argument("--loop-trials", type=int, default=2,
+                   help="`teleop up` runs per rigid object (default 2: 20 for the ten objects)")
+    p.add_argument("--stack-trials", type=int, default=20,
+                   help="`teleop up` runs of the stacking task (default 20)")
     p.add_argument("--loop-duration", type=float, default=75.0,
                    help="`teleop up --duration` per run [s]")
     p.add_argument("--base-port", type=int, default=7700, help="first port for `teleop up`")
@@ -309,7 +312,7 @@ def _loop_plan(args) -> list[tuple[str, str, int]]:
     from benchmarks.experiments.loop import STACK_TASK
 
     plan = [("rigid", t, k) for t in _rigid_tasks().values() if t for k in range(args.loop_trials)]
-    plan += [("stack", STACK_TASK, k) for k in range(args.loop_trials)]
+    plan += [("stack", STACK_TASK, k) for k in range(args.stack_trials)]
     return plan
 
 
