@@ -62,10 +62,11 @@ def bench_mode(cfg: HandMappingConfig, mode: str, motion: MotionSet,
     c = mapper.counters
     out[f"{mode}_solver_failures"] = c.solver_failures
     out[f"{mode}_budget_hits"] = c.budget_hits
-    out[f"{mode}_evals_mean"] = c.evals / max(c.frames, 1)
+    frames = max(c.frames, 1)
+    out[f"{mode}_evals_mean"] = c.evals / frames
     if c.solver_s:  # optimising modes: how much of a frame is NLopt SLSQP's own work
-        out[f"{mode}_slsqp_internal_ms_mean"] = 1e3 * (c.solver_s - c.callbacks_s) / n
-        out[f"{mode}_callbacks_ms_mean"] = 1e3 * c.callbacks_s / n
+        out[f"{mode}_slsqp_internal_ms_mean"] = 1e3 * (c.solver_s - c.callbacks_s) / frames
+        out[f"{mode}_callbacks_ms_mean"] = 1e3 * c.callbacks_s / frames
     out.update(_with_prefix(mode, evaluator.evaluate(q)))
     return out
 

@@ -91,6 +91,9 @@ class ZenohConfig(Strict):
         return v
 
 
+MAX_REALTIME_PRIORITY = 99  # Linux SCHED_FIFO priorities are 1-99 (0: the normal scheduler)
+
+
 class ServiceConfig(Strict):
     """Fields every service shares."""
 
@@ -99,7 +102,7 @@ class ServiceConfig(Strict):
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
     log_level: Literal["debug", "info", "warning", "error"] = "info"
     metrics_period_s: float = Field(1.0, gt=0.0)
-    realtime_priority: int = Field(0, ge=0, le=99)
+    realtime_priority: int = Field(0, ge=0, le=MAX_REALTIME_PRIORITY)
     """SCHED_FIFO priority for the whole process (its Zenoh threads included); 0: the
     normal scheduler. Needs CAP_SYS_NICE (root), and in a container also a real-time CPU
     budget (``docker run --cpu-rt-runtime``); refused, the service logs a warning and runs

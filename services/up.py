@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common.config import ZenohConfig
+from common.config import MAX_REALTIME_PRIORITY, ZenohConfig
 from common.messages import (
     ArmTarget,
     GloveSample,
@@ -307,9 +307,9 @@ def realtime_priority_arg(text: str) -> int:
         value = int(text)
     except ValueError:
         value = -1
-    if not 0 <= value <= 99:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: expected 0 (the normal scheduler) or a SCHED_FIFO priority 1-99")
+    if not 0 <= value <= MAX_REALTIME_PRIORITY:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 0 (the normal scheduler) or a "
+                                         f"SCHED_FIFO priority 1-{MAX_REALTIME_PRIORITY}")
     return value
 
 

@@ -242,7 +242,8 @@ class TwoPoseCalibrator:
                 f"glove calibration needs pose='flat' (flat hand, fingers spread) or "
                 f"pose='fist', got {pose!r}")
         if not self.recent:
-            raise GloveCalibrationError("no glove reading received yet")
+            raise GloveCalibrationError("no glove reading received yet; is anything publishing "
+                                        "operator/glove?")
         self.poses[pose] = np.mean(np.stack(self.recent), axis=0)
         if self.missing():
             return None

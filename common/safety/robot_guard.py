@@ -20,12 +20,12 @@ from common.safety.limits import JointLimits
 if TYPE_CHECKING:
     from common.service_configs import RobotDriverConfig
 
-__all__ = ["ARM_STREAM", "HAND_STREAM", "robot_guard", "robot_streams"]
+__all__ = ["ARM_STREAM", "HAND_STREAM", "robot_guard"]
 
 ARM_STREAM, HAND_STREAM = "arm", "hand"
 
 
-def robot_streams() -> dict[str, list[int]]:
+def _robot_streams() -> dict[str, list[int]]:
     """Stream name -> indices of its joints in the full ``ROBOT_JOINT_NAMES`` vector."""
     index = {name: i for i, name in enumerate(ROBOT_JOINT_NAMES)}
     return {ARM_STREAM: [index[j] for j in SLAVE_ARM_JOINT_NAMES],
@@ -50,6 +50,6 @@ def robot_guard(config: RobotDriverConfig, position_limits_rad: tuple[np.ndarray
     lo, hi = position_limits_rad
     return SafetyGuard(
         JointLimits(lo, hi, ROBOT_JOINT_NAMES, config.limit_margin_rad), speed_limits_rad_s,
-        robot_streams(), q_rad, hold_timeout_s=config.hold_timeout_s,
+        _robot_streams(), q_rad, hold_timeout_s=config.hold_timeout_s,
         estop_timeout_s=config.estop_timeout_s, speed_scale=config.speed_scale,
         rearm_speed_fraction=config.rearm_speed_fraction, now_s=now_s)

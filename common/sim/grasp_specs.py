@@ -1,8 +1,9 @@
 """What the Fig. 6 / Fig. 10 trials grasp and how: one :class:`GraspSpec` per object.
 
 Plain data (no MuJoCo): the in-process trials (``common.sim.grasp_trials``) and the
-simulated operator's task scripts (``common.sim.operator_tasks``) both read it, and a
-capture process that only scripts tasks need not load the trial runner.
+simulated operator's task scripts (``common.sim.operator_tasks``) both read it. Importing
+the task scripts loads no trial runner; building a pinch from above still does (its grasp
+geometry, ``human_grasp_frame`` and ``top_grasp_rotation``, lives in ``grasp_trials``).
 """
 
 from __future__ import annotations

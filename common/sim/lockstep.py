@@ -35,7 +35,7 @@ from common.models import (
     velocity_limits_rad_s,
 )
 from common.safety import SafetyGuard
-from common.safety.robot_guard import ARM_STREAM, HAND_STREAM, robot_guard, robot_streams
+from common.safety.robot_guard import ARM_STREAM, HAND_STREAM, robot_guard
 from common.service_configs import (
     ArmMapperConfig,
     ForceMapperConfig,
@@ -111,9 +111,9 @@ def run_task(task: str = "grasp_bottle", duration_s: float = 110.0, *,
     sim = RobotSim(rd.objects)
     q_rad = np.zeros(len(ROBOT_JOINT_NAMES))
     sim.read_q(q_rad)
-    slave = np.array(robot_streams()[ARM_STREAM])
     guard = robot_guard(rd, joint_limits_rad(ROBOT_JOINT_NAMES),
                         velocity_limits_rad_s(ROBOT_JOINT_NAMES), q_rad, 0.0)
+    slave = guard.streams[ARM_STREAM]  # the arm joints' indices in q_rad
     guard.arm(q_rad, 0.0)  # `teleop up` arms the robot at start (auto_arm)
     sim.command(guard.command_rad)
 

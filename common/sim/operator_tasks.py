@@ -378,6 +378,9 @@ class Hold(Step):
 class ObjectInfo:
     """What the operator knows of an object (robot scale).
 
+    The sizes are read by the side grasps only; a pinch from above takes where and how wide
+    from its ``GRASP_SPECS`` entry.
+
     Attributes:
         half_width_m: half its width across the grasp (radius of a bottle) [m].
         grasp_height_m: height of the grasp point above the object's reported position [m].
@@ -387,37 +390,36 @@ class ObjectInfo:
             name); a pinch whose spec approaches from the top is picked from above.
     """
 
-    half_width_m: float
+    half_width_m: float = 0.03
     grasp_height_m: float = 0.0
     grip: str = "power"
     diameter_m: float = 0.07
     spec: str | None = None
 
 
-#: Sizes a person would estimate by eye. Names are robot/scene object names.
+#: What the operator knows of each object, sizes as a person would estimate them by eye (for
+#: the side grasps). Names are robot/scene object names.
 OBJECTS: dict[str, ObjectInfo] = {
     # the palm centre a little above the middle: the little finger (lowest, thumb up) clears
     # the table even when the hand is tilted
     "bottle": ObjectInfo(half_width_m=0.035, grasp_height_m=0.015, diameter_m=0.07),
     "phone": ObjectInfo(half_width_m=0.006, grasp_height_m=0.0, grip="pinch",
                         diameter_m=0.012),
-    "red_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
-    "green_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
-    "yellow_block": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
+    "red_block": ObjectInfo(grip="pinch"),
+    "green_block": ObjectInfo(grip="pinch"),
+    "yellow_block": ObjectInfo(grip="pinch"),
     # pinched from above by the top of its narrow faces (GRASP_SPECS["cleanser_bottle_top"])
-    "cleanser_bottle": ObjectInfo(half_width_m=0.028, grip="pinch", diameter_m=0.056,
-                                  spec="cleanser_bottle_top"),
+    "cleanser_bottle": ObjectInfo(grip="pinch", spec="cleanser_bottle_top"),
     # lying on the table: pinched from above across its body at the balance point, the
     # pinch levelled (GRASP_SPECS["flashlight_level"])
-    "flashlight": ObjectInfo(half_width_m=0.02, grip="pinch", diameter_m=0.04,
-                             spec="flashlight_level"),
+    "flashlight": ObjectInfo(grip="pinch", spec="flashlight_level"),
     "wine_glass": ObjectInfo(half_width_m=0.042, grasp_height_m=0.13, diameter_m=0.084),
     # the rest of Fig. 10's rigid objects, all pinched from above (their GRASP_SPECS say where)
-    "hammer": ObjectInfo(half_width_m=0.016, grip="pinch", diameter_m=0.032),
-    "glasses": ObjectInfo(half_width_m=0.028, grip="pinch", diameter_m=0.056),
-    "headphones": ObjectInfo(half_width_m=0.006, grip="pinch", diameter_m=0.012),
-    "binoculars": ObjectInfo(half_width_m=0.065, grip="pinch", diameter_m=0.13),
-    "teapot": ObjectInfo(half_width_m=0.03, grip="pinch", diameter_m=0.06),
+    "hammer": ObjectInfo(grip="pinch"),
+    "glasses": ObjectInfo(grip="pinch"),
+    "headphones": ObjectInfo(grip="pinch"),
+    "binoculars": ObjectInfo(grip="pinch"),
+    "teapot": ObjectInfo(grip="pinch"),
     "cup": ObjectInfo(half_width_m=0.035, diameter_m=0.07),
 }
 
@@ -460,7 +462,7 @@ def _grasp_point(name: str, standoff_m: float, lead_m: float = 0.06,
     about 6 cm behind the knuckles of the 1.5× robot hand). The frame is ``frame_fn``'s (the wanted
     grasp orientation) or, without one, the robot palm's as seen when the step starts.
     """
-    info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
+    info = OBJECTS.get(name, ObjectInfo())
     memo: dict[str, np.ndarray] = {}
 
     def target(op: SimOperator, obs: Observation) -> np.ndarray | None:
@@ -508,19 +510,20 @@ def top_pinch_frame(name: str, close_dir_wrist: np.ndarray, pitch_rad: float = 0
     return frame
 
 
-def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
-                     back_m: float = 0.0, offset_m: tuple[float, float] = (0.0, 0.0),
-                     height_m: float | None = None, as_seen: bool = False) -> TargetFn:
+def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn, *,
+                     offset_m: tuple[float, float], height_m: float, back_m: float = 0.0,
+                     as_seen: bool = False) -> TargetFn:
     """Palm-centre target that puts the operator's pinch point on object ``name``.
 
     ``grip_wrist_m`` is where the object sits in the operator's pinch, scaled to the robot
     hand (robot wrist frame [m]). The object's point is ``offset_m`` from its origin in its
-    horizontal frame [m] (a balance point) at ``height_m`` above the table top [m] (None: the
-    origin's height); ``back_m`` backs the hand off along its dorsal axis (the pre-grasp
-    above the object). The frame is chosen once, when the step starts. ``as_seen`` aims
-    with the robot palm frame as the operator sees it now rather than the chosen one: the
-    pinch point is 20 cm from the palm centre, so a palm turned 10° from the wanted frame
-    (what the loop leaves) puts it 3-5 cm off; a person watching the fingers corrects that.
+    horizontal frame [m] (a balance point) at ``height_m`` above the table top [m] (the
+    origin's height if no table is seen); ``back_m`` backs the hand off along its dorsal axis
+    (the pre-grasp above the object). The frame is chosen once, when the step starts.
+    ``as_seen`` aims with the robot palm frame as the operator sees it now rather than the
+    chosen one: the pinch point is about 13 cm from the palm centre, so a palm turned 10-14°
+    from the wanted frame (what the loop leaves) puts it 2-3 cm off; a person watching the
+    fingers corrects that.
     """
     memo: dict[str, np.ndarray] = {}
 
@@ -539,7 +542,7 @@ def _top_pinch_point(name: str, grip_wrist_m: np.ndarray, frame_fn: FrameFn,
         point = np.asarray(pose[:3], float) + np.array(
             [c * offset_m[0] - s * offset_m[1], s * offset_m[0] + c * offset_m[1], 0.0])
         table = obs.objects.get(TABLE_NAME)
-        if height_m is not None and table is not None:
+        if table is not None:
             point[2] = float(table[2]) + height_m
         return point + R @ (PALM_CENTER_IN_WRIST_M - grip_wrist_m) + back_m * R[:, 2]
 
@@ -646,7 +649,7 @@ def power_grasp_pose(hand: HandModel, diameter_m: float) -> np.ndarray:
 
 
 def _power_grasp_steps(name: str, hand: HandModel, lift_m: float, hold_s: float) -> list[Step]:
-    info = OBJECTS.get(name, ObjectInfo(half_width_m=0.03))
+    info = OBJECTS.get(name, ObjectInfo())
     # Flat, open hand on the way in: curled fingers would hook the object, and a thumb
     # out of the palm plane would knock it over before the palm is there.
     preshape = hand.pose("open")
@@ -698,13 +701,14 @@ def _stack_steps(hand: HandModel, pairs: tuple[tuple[str, str], ...], block_m: f
     reach timed out.
     """
     steps: list[Step] = []
+    release = open_thumb_opposed(hand, hand.pose(GRASP_SPECS["red_block"].human_pose))
     for name, support in pairs:
         pick = _top_pinch_steps(name, hand, "red_block", prefix=f"{name}:")
         steps += pick + [
             MoveBy(f"{name}:lift", (0.0, 0.0, block_m + 0.06)),
             Reach(f"{name}:carry", _place_on(name, support, block_m, 0.03), tol_m=0.012),
             Reach(f"{name}:lower", _place_on(name, support, block_m, 0.004), tol_m=0.008),
-            ShapeHand(f"{name}:release", pick[0].q20_goal, 0.6),
+            ShapeHand(f"{name}:release", release, 0.6),
             MoveBy(f"{name}:retreat", (0.0, 0.0, 0.08)),
             Hold(f"{name}:watch", 2.5),
         ]
@@ -742,8 +746,9 @@ def build_task(task: str, params: OperatorParams, hand: HandModel, *, lift_m: fl
                hold_s: float = 6.5, block_m: float = 0.06, calibrate: bool = True) -> list[Step]:
     """The steps of ``task`` (``grasp_<object>``, ``pinch_phone``, ``stack_blocks``).
 
-    ``grasp_<object>`` is a side power grasp, or a pinch from above for the objects the Fig. 6
-    trials pinch from above (the flashlight, the blocks).
+    ``grasp_<object>`` is a side power grasp (bottle, wine glass, cup), or a pinch from above
+    for every object whose ``GRASP_SPECS`` entry approaches from the top (the blocks and the
+    other rigid objects of Fig. 10).
 
     Args:
         lift_m: how high to lift [m] (the success criterion wants ≥ 0.05 m).

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import zenoh
 
@@ -105,24 +105,23 @@ class Node:
         for item in reversed(self._declared):
             if isinstance(item, Publisher):
                 keep.append(item)
-                continue
-            try:
-                item.undeclare()
-            except Exception:
-                log.debug("undeclare raised", exc_info=True)
+            else:
+                _undeclare_quietly(item)
         self._declared = keep[::-1]
 
     def close(self) -> None:
         """Undeclare everything (the session itself is closed by the runtime)."""
         self.close_inputs()
         for item in reversed(self._declared):  # the publishers close_inputs kept
-            try:
-                item.undeclare()
-            except Exception:
-                log.debug("undeclare raised", exc_info=True)
+            _undeclare_quietly(item)
         self._declared.clear()
         self._metrics_pub.undeclare()
-        try:
-            self._token.undeclare()
-        except Exception:
-            log.debug("token undeclare raised", exc_info=True)
+        _undeclare_quietly(self._token)
+
+
+def _undeclare_quietly(item: Any) -> None:
+    """Undeclare a zenoh entity at shutdown; one that is already gone is not an error."""
+    try:
+        item.undeclare()
+    except Exception:
+        log.debug("undeclare of %r raised", item, exc_info=True)

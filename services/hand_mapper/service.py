@@ -18,12 +18,7 @@ import logging
 
 import numpy as np
 
-from common.human.glove import (
-    CALIBRATION_POSES,
-    GloveCalibration,
-    GloveCalibrationError,
-    TwoPoseCalibrator,
-)
+from common.human.glove import GloveCalibration, GloveCalibrationError, TwoPoseCalibrator
 from common.human.hand import default_hand
 from common.mapping.hand import MappingConfigError, create_mapper, load_mapping
 from common.mapping.hand.vectors import S1
@@ -114,9 +109,7 @@ class HandMapperService(Service):
         try:
             calibration = self._calibrator.record(pose)
         except GloveCalibrationError as exc:
-            no_input = pose in CALIBRATION_POSES and not self._calibrator.recent
-            hint = "; is capture publishing operator/glove?" if no_input else ""
-            return ControlReply(ok=False, message=f"hand_mapper: {exc}{hint}")
+            return ControlReply(ok=False, message=f"hand_mapper: {exc}")
         if calibration is None:
             return ControlReply(ok=True, message=f"hand_mapper: glove {pose} pose recorded on "
                                 f"{len(self._calibrator.recent)} samples; now the "

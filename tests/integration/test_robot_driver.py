@@ -258,7 +258,8 @@ def test_hold_when_arm_commands_stop_and_robot_stays_still(driver_factory):
 
 
 def _driver_stalls(d: Driver) -> int:
-    """The driver's count of control ticks the OS ran > 25 ms late (a loaded machine)."""
+    """The driver's count of waits for its next control tick the OS overslept by > 25 ms
+    (a loaded machine; a tick the driver itself ran long is an overrun, not counted here)."""
     m = collect_metrics(d.session, d.rig, 1.2).get("robot_driver")  # > one metrics period
     return m.counters.get("tick.stalls", 0) if m else 0
 

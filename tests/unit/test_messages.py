@@ -187,14 +187,29 @@ def test_integer_elements_decode_to_float_arrays():
 
 
 def _outcome(decode, payload):
-    """What a decoder makes of ``payload``: the message's map and vector types, or the error."""
+    """What a decoder makes of ``payload``: the message's map, its bytes (they carry each
+    scalar's type: ``7 == 7.0 == True`` in a map, not in msgpack) and vector types, or the
+    error."""
     try:
         msg = decode(payload)
     except MessageError as exc:
         return ("rejected", exc.field, exc.reason)
     vec_types = {f.name: (type(getattr(msg, f.name)), getattr(msg, f.name).dtype)
                  for f in dataclasses.fields(msg) if f.metadata["spec"].kind == "vec"}
-    return ("accepted", msg.to_dict(), vec_types)
+    return ("accepted", msg.to_dict(), msg.encode(), vec_types)
+
+
+@pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_a_valid_message_is_decoded_by_msgspec_alone(cls, monkeypatch):
+    # The agreement tests below would pass if msgspec refused everything (the checkers would
+    # decode it all): here the checkers' path is broken, and a valid payload still decodes.
+    payload = _example(cls).stamped(1).encode()
+
+    def no_checkers(*args, **kwargs):
+        raise AssertionError("a valid payload fell back to the Python checkers")
+
+    monkeypatch.setattr(m.msgpack, "unpackb", no_checkers)
+    assert cls.decode(payload).encode() == payload
 
 
 def _assert_decode_agrees_with_the_checkers(cls, payload):

@@ -423,3 +423,33 @@ def test_the_pinch_reach_aims_with_the_robot_palm_as_the_operator_sees_it():
     moved = np.linalg.norm(aims("reach", np.radians(10.0)) - aims("reach", 0.0))
     assert 0.02 < moved < 0.05
     assert np.linalg.norm(aims("approach", np.radians(10.0)) - aims("approach", 0.0)) < 1e-9
+
+
+def test_the_pinch_point_is_the_specs_point_of_the_object_turning_with_it():
+    """The reach aims at the spec's grasp point: ``grasp_offset_m`` in the object's own
+    horizontal frame (it turns with the object) at ``grasp_height_m`` above the table (not
+    above the object's origin). The hammer is pinched 14 cm along and 3.5 cm beside it."""
+    from common.rotations import quat_from_axis_angle
+    from common.sim.grasp_specs import GRASP_SPECS
+
+    params, hand = OperatorParams(), default_hand()
+    steps = build_task("grasp_hammer", params, hand, calibrate=False)
+    reach = {s.name: s for s in steps}["reach"]
+    op = SimOperator(steps, params, hand=hand)
+    offset = np.array([*GRASP_SPECS["hammer"].grasp_offset_m, 0.0])
+    assert np.linalg.norm(offset) > 0.1
+
+    def aim(yaw_rad: float, table_z_m: float = 0.0, object_z_m: float = 0.02) -> np.ndarray:
+        hammer = np.r_[0.55, 0.05, object_z_m,
+                       quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(yaw_rad))]
+        table = np.r_[0.33, 0.0, table_z_m, 1.0, 0.0, 0.0, 0.0]
+        obs = Observation(t_s=0.0, objects={"hammer": hammer, "table": table},
+                          hand_pos_m=np.array([0.5, 0.0, 0.2]), hand_rot=np.eye(3))
+        return np.asarray(reach.target(op, obs))
+
+    yaw = 0.7
+    turn = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                     [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(aim(yaw) - aim(0.0), (turn - np.eye(3)) @ offset, atol=1e-9)
+    np.testing.assert_allclose(aim(0.0, table_z_m=0.01) - aim(0.0), [0.0, 0.0, 0.01], atol=1e-9)
+    np.testing.assert_allclose(aim(0.0, object_z_m=0.03), aim(0.0), atol=1e-9)

@@ -163,7 +163,8 @@ class CapsuleCollision:
         The gradient holds the closest-point parameters (envelope theorem): moving joint j
         changes c1 - c2 by (v_j + w_j x c1) - (v_j + w_j x c2) on the joints that move one
         capsule and not the other, so d dist / dq_j = u . v_j + (c1 x u) . w_j, signed,
-        where u = (c1 - c2) / dist (c2 x u = c1 x u: one line, one matmul for all pairs).
+        where u = (c1 - c2) / dist (c2 x u = c1 x u: one line per pair against J's rows, in
+        the kernel).
         """
         self.evaluations += 1
         # Compiled: segment_distances (the reference) per pair, then the line against J.

@@ -27,16 +27,6 @@ _TINY = 1e-12
 
 
 @njit(cache=True)
-def gather_points(frame_pos: np.ndarray, frame_ids: np.ndarray, out: np.ndarray) -> None:
-    """``out[k] = frame_pos[frame_ids[k]]``: the points' rows of every frame's position."""
-    for k in range(frame_ids.shape[0]):
-        f = frame_ids[k]
-        out[k, 0] = frame_pos[f, 0]
-        out[k, 1] = frame_pos[f, 1]
-        out[k, 2] = frame_pos[f, 2]
-
-
-@njit(cache=True)
 def expand(B: np.ndarray, u: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
     """``out = B u + c``: full joints from free joints (couplings) [rad]."""
     for i in range(B.shape[0]):

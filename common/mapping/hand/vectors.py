@@ -95,7 +95,7 @@ class VectorTargets:
         self.group = group
         kind = group.kind
         self.alpha = w.alpha
-        self.R_robot_human = cfg.human_to_robot_rotation
+        self.R_robot_human = np.ascontiguousarray(cfg.human_to_robot_rotation, dtype=np.float64)
         self.eta_m = np.choose(kind, [w.eta1_m, w.eta2_m, w.eta3_m, 0.0])
         mu_wrist = w.mu4 if w.mu_wrist is None else w.mu_wrist
         self.mu_projected = np.choose(kind, [w.mu1, w.mu2, w.mu3, mu_wrist])
@@ -110,7 +110,6 @@ class VectorTargets:
         self._eps_edges = np.array([min(w.eps1_m, w.eps2_m), w.eps2_m])  # as the if-chain
         self._lambda_by_band = np.array([w.lambda3, w.lambda2, w.lambda1])
         self._s1_index = np.flatnonzero(self.is_s1)
-        self.R_robot_human = np.ascontiguousarray(self.R_robot_human, dtype=np.float64)
         self.rotate = not np.allclose(self.R_robot_human, np.eye(3))
         self.projected = np.zeros(group.n, dtype=bool)
         # Outputs, preallocated.
