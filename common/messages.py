@@ -9,10 +9,13 @@ Decoding validates types, lengths, finiteness, unit quaternions, ranges and the 
 anything wrong raises :class:`MessageError`, which names the field and the reason. No
 other exception escapes :func:`decode`.
 
-Each class's schema also exists as a msgspec ``Struct`` (generated from the same field
-specs), so the common case, a valid message, is parsed and checked in C; any payload it
-refuses is decoded again by the Python checkers, which decide every rejection and its
-reason. Encoding goes through msgspec's encoder too (the bytes are the same msgpack).
+The common case, a valid message, is parsed, checked and built in C by the compiled codec
+(:mod:`common.fastpath`), configured from the same field specs, so the schema has one
+source: this module. Whatever it does not accept as it is goes to the generated Python
+codec (msgspec's parse into a ``Struct`` made from the specs, then the rules msgspec cannot
+express), and whatever that refuses to the Python checkers, which decide every rejection and
+its reason. Both fast paths only ever say yes. Without the compiled part the Python codec
+serves alone (:data:`COMPILED_CODEC` is False).
 """
 
 from __future__ import annotations
@@ -28,6 +31,11 @@ from typing import Annotated, Any, ClassVar, Literal, TypeVar
 import msgpack
 import msgspec
 import numpy as np
+
+from common.fastpath import compiled as _fastpath
+
+#: True when messages go through the compiled codec (see the module docstring).
+COMPILED_CODEC = _fastpath is not None
 
 SCHEMA_VERSION = 1
 QUAT_NORM_TOLERANCE = 1e-3  # |‖q‖ − 1| allowed for a "unit" quaternion (float32 IMUs)
@@ -209,16 +217,20 @@ class _ArrayField:
 class _Codec:
     """The hot functions of one message class, generated once (see :func:`_build_codec`).
 
-    ``decode``: msgspec's decoder into the class's wire ``Struct`` (types, lengths, bounds),
-    then the few rules msgspec cannot express (unit quaternions, strides, map values), then
-    the message; any payload msgspec refuses goes to ``decode_checked``. ``from_dict``: the
-    full Python checkers over a plain decoded map.
+    ``decode`` / ``encode``: the compiled codec's, which hand what they do not take as it is
+    to ``decode_py`` / ``encode_py`` (the same functions when it is absent). ``decode_py``:
+    msgspec's decoder into the class's wire ``Struct`` (types, lengths, bounds), then the few
+    rules msgspec cannot express (unit quaternions, strides, map values), then the message;
+    any payload msgspec refuses goes to ``decode_checked``. ``from_dict``: the full Python
+    checkers over a plain decoded map.
     """
 
     to_dict: Callable[[Any], dict[str, Any]]
     from_dict: Callable[[Any], Any]
-    encode: Callable[[Any], bytes]  # the message's msgpack bytes (to_dict, inline)
+    encode: Callable[[Any], bytes]  # the message's msgpack bytes
     decode: Callable[[Any], Any]
+    encode_py: Callable[[Any], bytes]
+    decode_py: Callable[[Any], Any]
 
 
 _CODEC_CACHE: dict[type, _Codec] = {}
@@ -329,7 +341,38 @@ def _build_codec(cls: type) -> _Codec:
     env["decode_checked"] = cls.decode_checked
     source = "\n".join(enc + [""] + dec + [""] + wire)
     exec(compile(source, f"<codec {mtype}>", "exec"), env)  # noqa: S102
-    return _Codec(env["to_dict"], env["from_dict"], env["encode"], env["decode"])
+    encode_py, decode_py = env["encode"], env["decode"]
+    encode, decode = encode_py, decode_py
+    if _fastpath is not None:
+        compiled = _compiled_codec(cls, specs, decode_py, encode_py)
+        encode, decode = compiled.encode, compiled.decode
+    return _Codec(env["to_dict"], env["from_dict"], encode, decode, encode_py, decode_py)
+
+
+def _compiled_codec(cls: type, specs: list[tuple[str, Spec]], decode_py: Callable[[Any], Any],
+                    encode_py: Callable[[Any], bytes]) -> Any:
+    """The C codec of ``cls``, configured from its specs; it falls back to the given
+    Python functions for anything it does not take as it is (see common/_fastpath.c)."""
+    fields = []
+    for name, spec in specs:
+        slot = _slot_of(cls, name)
+        if isinstance(slot, _ArrayField):
+            slot = slot.slot  # store the wire value itself; the descriptor converts on read
+        fields.append((name, spec.kind, spec.length, spec.stride, spec.quat,
+                       None if spec.lo is None else float(spec.lo),
+                       None if spec.hi is None else float(spec.hi),
+                       None if spec.choices is None else frozenset(spec.choices), slot))
+    return _fastpath.Codec(cls, cls.VERSION, tuple(fields), WireFloats, np.ndarray,
+                           getattr(cls, "__post_init__", None), decode_py, encode_py,
+                           _QUAT_SQ_LO, _QUAT_SQ_HI)
+
+
+def _slot_of(cls: type, name: str) -> Any:
+    """The class attribute storing field ``name`` (a base class's for inherited fields)."""
+    for klass in cls.__mro__:
+        if name in klass.__dict__:
+            return klass.__dict__[name]
+    raise AssertionError(f"{cls.__name__}.{name} has no slot")  # a programming error
 
 
 def decoder_for(cls: type[M]) -> Callable[[bytes | bytearray | memoryview], M]:

@@ -4,23 +4,24 @@ from __future__ import annotations
 
 import threading
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 
+from common.fastpath import compiled
 
-class LatencyWindow:
-    """The last ``size`` samples of a duration [ms]; percentiles on demand.
 
-    A ring buffer rather than a fixed-bucket histogram: exact percentiles over a recent
-    window are what an operator wants to read, and recording is one list store. A Python
-    list, not a numpy array: every received sample records here, and storing a Python float
-    into a numpy array goes through numpy's scalar conversion, which in the transport
-    benchmark's receive loop was a third of the per-sample bookkeeping.
-    """
+class _PythonRing:
+    """The ring of :class:`LatencyWindow` in Python (``common.fastpath.compiled.Window`` is
+    the same in C): the last ``size`` durations [ms], how many were ever recorded and the
+    largest ever. A list, not a numpy array: storing a Python float into a numpy array goes
+    through numpy's scalar conversion, a third of the per-sample bookkeeping once."""
 
     __slots__ = ("_buf", "_size", "_n", "_i", "count", "max_ms")
 
     def __init__(self, size: int = 4096) -> None:
+        if size < 1:
+            raise ValueError(f"a latency window holds at least 1 sample, not {size}")
         self._buf: list[float] = [0.0] * size
         self._size = size
         self._n = 0
@@ -40,11 +41,29 @@ class LatencyWindow:
         if value_ms > self.max_ms:
             self.max_ms = value_ms
 
+    def samples(self) -> list[float]:
+        """The recorded window [ms] (in no particular order)."""
+        return self._buf[: self._n]
+
+
+class LatencyWindow(compiled.Window if compiled is not None else _PythonRing):
+    """The last ``size`` samples of a duration [ms]; percentiles on demand.
+
+    A ring buffer rather than a fixed-bucket histogram: exact percentiles over a recent
+    window are what an operator wants to read, and recording is one store. ``count`` and
+    ``max_ms`` cover every sample ever recorded, not only the window's. Every received
+    message records its age here, so the ring is compiled where it can be (see
+    :mod:`common.fastpath`).
+    """
+
+    __slots__ = ()
+
     def percentiles(self) -> dict[str, float]:
         """``{"p50": …, "p99": …, "max": …, "n": …}`` over the window [ms]; empty if none."""
-        if not self._n:
+        samples = self.samples()
+        if not samples:
             return {}
-        p50, p99 = np.percentile(self._buf[: self._n], (50, 99))
+        p50, p99 = np.percentile(samples, (50, 99))
         return {"p50": float(p50), "p99": float(p99), "max": float(self.max_ms),
                 "n": float(self.count)}
 
@@ -72,9 +91,13 @@ class MetricsRegistry:
         self.values: dict[str, float | str] = {}
         self._handles: dict[str, list[Counter]] = defaultdict(list)
 
-    def counter(self, name: str) -> Counter:
-        """A new handle counting into ``name``, for one writer thread (see :class:`Counter`)."""
-        handle = Counter()
+    def counter(self, name: str, handle: Any = None) -> Counter:
+        """A new handle counting into ``name``, for one writer thread (see :class:`Counter`).
+
+        ``handle``: count with this object instead, anything whose ``value`` is its count
+        (the compiled publisher and subscriber count in C and are their own handles).
+        """
+        handle = Counter() if handle is None else handle
         with self._lock:
             self._handles[name].append(handle)
         return handle

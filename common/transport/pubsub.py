@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections.abc import Callable
+from time import monotonic, time_ns
 from typing import Generic, TypeVar
 
 import zenoh
 
+from common.fastpath import compiled
 from common.messages import Message, MessageError, decoder_for, encoder_for
 from common.transport.metrics import Counter, MetricsRegistry
 
@@ -22,34 +23,54 @@ def full_key(rig: str, relative_key: str) -> str:
     return f"teleop/{rig}/{relative_key}"
 
 
+# the header slots a compiled Sender stamps (the dataclass's own member descriptors)
+_HEADER_SLOTS = tuple(vars(Message)[name] for name in ("seq", "t_ns", "src_t_ns"))
+
+
 class Publisher(Generic[M]):
-    """Publishes messages of one type on one key, stamping ``seq`` and ``t_ns``."""
+    """Publishes messages of one type on one key, stamping ``seq`` and ``t_ns``.
+
+    ``put`` is the compiled ``Sender.put`` where :mod:`common.fastpath` has it (an instance
+    attribute over the method below, which is the reference and the fallback).
+    """
 
     def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
                  metrics: MetricsRegistry, counter: str) -> None:
         self.key = key
         self.msg_type = msg_type
         self._pub = session.declare_publisher(key)
-        self._published = metrics.counter(counter)  # written under self._lock only
         self._seq = 0
         self._lock = threading.Lock()
         self._encode = encoder_for(msg_type)  # exactly msg_type; a subclass uses its own
+        self._published = metrics.counter(counter)  # written under self._lock only
+        if compiled is not None:  # it counts itself, into the same name
+            sender = compiled.Sender(key, msg_type, self._encode, self._pub.put, *_HEADER_SLOTS)
+            metrics.counter(counter, handle=sender)
+            self.put = sender.put  # type: ignore[method-assign]
 
     def put(self, msg: M, src_t_ns: int | None = None) -> None:
         """Send ``msg``; ``src_t_ns`` (capture time it derives from) is carried if given."""
-        if not isinstance(msg, self.msg_type):
-            raise TypeError(f"{self.key} carries {self.msg_type.__name__}, "
-                            f"not {type(msg).__name__}")
+        # one Python frame, the stamping inline (Message.stamped does the same)
+        encode = self._encode
+        if type(msg) is not self.msg_type:
+            encode = self._encoder_of(msg)
         with self._lock:
-            self._seq += 1
-            msg.stamped(self._seq)
+            self._seq = seq = self._seq + 1
+            msg.seq = seq
+            msg.t_ns = t_ns = time_ns()
             if src_t_ns is not None:
                 msg.src_t_ns = src_t_ns
             elif not msg.src_t_ns:
-                msg.src_t_ns = msg.t_ns  # a source sample: it is its own origin
-            payload = self._encode(msg) if type(msg) is self.msg_type else msg.encode()
+                msg.src_t_ns = t_ns  # a source sample: it is its own origin
+            payload = encode(msg)
             self._published.value += 1
         self._pub.put(payload)
+
+    def _encoder_of(self, msg: M) -> Callable[[M], bytes]:
+        if not isinstance(msg, self.msg_type):
+            raise TypeError(f"{self.key} carries {self.msg_type.__name__}, "
+                            f"not {type(msg).__name__}")
+        return type(msg).encode  # a subclass: its own fields
 
     def has_subscribers(self) -> bool:
         """True once some subscriber on the fabric matches this key (Zenoh matching status).
@@ -112,25 +133,30 @@ class Subscriber(Generic[M]):
             self._worker = threading.Thread(target=self._work, name=f"conflate:{key}",
                                             daemon=True)
             self._worker.start()
-        self._sub = session.declare_subscriber(key, self._on_sample)
+        callback: Callable[[zenoh.Sample], None] = self._on_sample
+        if compiled is not None:  # _on_sample compiled; hooks and conflation stay in Python
+            dispatch = self._dispatch if every is not None or self._worker is not None else None
+            callback = compiled.Receiver(self, self._decode, self._age_ms, lock, handler,
+                                         dispatch, MessageError)
+            metrics.counter(f"{name}.received", handle=callback)  # it counts itself
+        self._sub = session.declare_subscriber(key, callback)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        """The Zenoh callback (``compiled.Receiver`` is this, in C)."""
         try:
             msg = self._decode(sample.payload.to_bytes())
         except MessageError as exc:
-            metrics = self._metrics
-            metrics.inc(f"{self._name}.rejected")
-            metrics.inc(f"{self._name}.rejected.{exc.field}")
-            if exc.kind not in self._logged:  # once per kind: a flood must not flood the log
-                self._logged.add(exc.kind)
-                log.warning("dropped a bad sample on %s: %s (counted from now on)",
-                            sample.key_expr, exc)
+            self._rejected(exc, sample)
             return
-        now_s = time.monotonic()
+        now_s = monotonic()
         self._received.value += 1
         src_t_ns = msg.src_t_ns
         if src_t_ns:
-            self._age_ms.record((time.time_ns() - src_t_ns) * 1e-6)
+            self._age_ms.record((time_ns() - src_t_ns) * 1e-6)
+        self._dispatch(msg, now_s)
+
+    def _dispatch(self, msg: M, now_s: float) -> None:
+        """After the bookkeeping: the per-sample hook, then the handler or its worker."""
         if self._every is not None:
             try:
                 self._every(msg)
@@ -144,11 +170,21 @@ class Subscriber(Generic[M]):
                 self._pending = (msg, now_s)
                 self._wake.notify()
             return
-        if self._lock is None:
+        lock = self._lock
+        if lock is None:
             self._deliver(msg, now_s)
             return
-        with self._lock:
+        with lock:
             self._deliver(msg, now_s)
+
+    def _rejected(self, exc: MessageError, sample: zenoh.Sample) -> None:
+        metrics = self._metrics
+        metrics.inc(f"{self._name}.rejected")
+        metrics.inc(f"{self._name}.rejected.{exc.field}")
+        if exc.kind not in self._logged:  # once per kind: a flood must not flood the log
+            self._logged.add(exc.kind)
+            log.warning("dropped a bad sample on %s: %s (counted from now on)",
+                        sample.key_expr, exc)
 
     def _work(self) -> None:
         while True:
@@ -180,9 +216,12 @@ class Subscriber(Generic[M]):
         if self._handler is not None:
             try:
                 self._handler(msg)
-            except Exception:  # never let a handler bug kill the zenoh thread
-                self._metrics.inc(f"{self._name}.handler_errors")
-                log.exception("handler for %s failed", self.key)
+            except Exception as exc:  # never let a handler bug kill the zenoh thread
+                self._handler_failed(exc)
+
+    def _handler_failed(self, exc: BaseException) -> None:
+        self._metrics.inc(f"{self._name}.handler_errors")
+        log.error("handler for %s failed", self.key, exc_info=exc)
 
     def undeclare(self) -> None:
         try:
