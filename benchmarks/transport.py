@@ -2,8 +2,10 @@
 
 Two echo processes run side by side: one is a project :class:`~common.runtime.Service`
 (typed subscriber → validated decode → metrics → typed publisher), the other uses raw
-zenoh calls only. This process sends an ``ImuSample`` and times the round trip, in
-alternating blocks so both see the same machine load. ``ratio_p50`` = project / raw.
+zenoh calls only. The project path is the compiled hot path where it is installed
+(:mod:`common.fastpath`; the result says which), else the Python one. This process sends
+an ``ImuSample`` and times the round trip, in alternating blocks so both see the same
+machine load. ``ratio_p50`` = project / raw.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from common.config import ServiceConfig, ZenohConfig, load_config, register
+from common.fastpath import compiled
 from common.messages import ImuSample
 from common.runtime import Service, run_service, setup_logging
 from common.transport import Node, open_session
@@ -152,6 +155,8 @@ def run(argv: Sequence[str] = ()) -> dict:
         "raw_p99_us": float(np.percentile(raw, 99)),
         "project_lost": args.iterations - len(proj),
         "raw_lost": args.iterations - len(raw),
+        # which project path ran (DEXTELEOP_PURE_PYTHON=1 measures the Python one)
+        "compiled_hot_path": compiled is not None,
     }
     result["ratio_p50"] = result["project_p50_us"] / result["raw_p50_us"]
     result["goal_ratio_p50_max"] = 1.2
@@ -167,6 +172,8 @@ def format_table(r: dict) -> str:
         f"{r['project_lost']:>8}",
         f"{'raw zenoh':<10}{r['raw_p50_us']:>12.1f}{r['raw_p99_us']:>12.1f}{r['raw_lost']:>8}",
         f"ratio p50 (project / raw): {r['ratio_p50']:.3f}   goal <= {r['goal_ratio_p50_max']}",
+        "project hot path: " + ("compiled (common/_fastpath.c)" if r["compiled_hot_path"]
+                                else "Python (DEXTELEOP_PURE_PYTHON=1 or no C compiler)"),
     ])
 
 

@@ -1,15 +1,18 @@
-/* common._fastpath: the compiled fast path of the message codec (see common/messages.py).
+/* common._fastpath: the compiled hot path of every message hop (see common/fastpath.py).
  *
- * A Codec is built in Python from a message class's field specs, so the schema has one
- * source, common/messages.py. decode() parses a msgpack map, checks every field against its
- * spec and builds the message straight into its slots; encode() writes the message's map.
+ * Codec: a message class's msgpack codec, built in Python from the class's field specs, so
+ * the schema has one source, common/messages.py. decode() parses a msgpack map, checks every
+ * field against its spec and builds the message straight into its slots; encode() writes
+ * the message's map. Sender: Publisher.put. Receiver: Subscriber._on_sample. Window: the
+ * ring of LatencyWindow. Each mirrors the Python code named, which stays the reference.
  *
  * The fast path only ever says yes: any payload it does not accept as it is (a wrong type,
- * NaN, a bound, a missing or repeated key, an integer where floats are sent, a quaternion
- * near the tolerance edge, trailing bytes) goes to the Python decoder it was given, which
- * decides every rejection and its reason. Likewise encode() hands any value it does not
- * write as it is (a numpy scalar, a list, a non-native array) to the Python encoder. So the
- * two paths can only differ in speed; tests/unit/test_messages.py holds them to that.
+ * NaN, a bound, a missing, repeated or unknown key, an integer where floats are sent, a
+ * quaternion near the tolerance edge, trailing bytes) goes to the Python decoder it was
+ * given, which decides every rejection and its reason. Likewise encode() hands any value it
+ * does not write as it is (a numpy scalar, a list, a non-native array) to the Python encoder,
+ * and the Receiver hands hooks, conflation and failures to the Subscriber's methods. So the
+ * two paths can only differ in speed; tests/unit/test_fastpath.py holds them to that.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -21,7 +24,6 @@
 enum { K_INT, K_FLOAT, K_BOOL, K_STR, K_VEC, K_STRS, K_MAP };
 
 #define MAX_FIELDS 32
-#define MAX_SKIP_DEPTH 32
 
 typedef struct {
     const char *name;      /* UTF-8, owned by name_obj */
@@ -151,50 +153,6 @@ static int read_float(Reader *r, double *d) {
         return 0;
     }
     return -1;
-}
-
-/* Skip one complete object of any type (an unknown key's value). */
-static int skip(Reader *r, int depth) {
-    if (depth > MAX_SKIP_DEPTH || !need(r, 1)) return -1;
-    unsigned char b = *r->p;
-    Py_ssize_t n, len;
-    const char *s;
-    long long v;
-    unsigned long long u;
-    double d;
-    if (b <= 0x7f || b >= 0xe0 || (b >= 0xcc && b <= 0xd3)) return read_int(r, &v, &u) > 0 ? 0 : -1;
-    if ((b & 0xe0) == 0xa0 || (b >= 0xd9 && b <= 0xdb)) return read_str(r, &s, &n);
-    if (b == 0xca || b == 0xcb) return read_float(r, &d);
-    if (b == 0xc0 || b == 0xc2 || b == 0xc3) { r->p += 1; return 0; }
-    if ((b & 0xf0) == 0x90 || b == 0xdc || b == 0xdd) {
-        if (read_array_len(r, &n) < 0) return -1;
-        for (Py_ssize_t i = 0; i < n; i++) if (skip(r, depth + 1) < 0) return -1;
-        return 0;
-    }
-    if ((b & 0xf0) == 0x80 || b == 0xde || b == 0xdf) {
-        if (read_map_len(r, &n) < 0) return -1;
-        for (Py_ssize_t i = 0; i < 2 * n; i++) if (skip(r, depth + 1) < 0) return -1;
-        return 0;
-    }
-    /* bin and ext: a length, then that many bytes */
-    Py_ssize_t head;
-    switch (b) {
-    case 0xc4: if (!need(r, 2)) return -1; len = r->p[1]; head = 2; break;
-    case 0xc5: if (!need(r, 3)) return -1; len = be16(r->p + 1); head = 3; break;
-    case 0xc6: if (!need(r, 5)) return -1; len = be32(r->p + 1); head = 5; break;
-    case 0xd4: len = 1; head = 2; break;
-    case 0xd5: len = 2; head = 2; break;
-    case 0xd6: len = 4; head = 2; break;
-    case 0xd7: len = 8; head = 2; break;
-    case 0xd8: len = 16; head = 2; break;
-    case 0xc7: if (!need(r, 3)) return -1; len = r->p[1]; head = 3; break;
-    case 0xc8: if (!need(r, 4)) return -1; len = be16(r->p + 1); head = 4; break;
-    case 0xc9: if (!need(r, 6)) return -1; len = be32(r->p + 1); head = 6; break;
-    default: return -1;  /* 0xc1: never used */
-    }
-    if (!need(r, head + len)) return -1;
-    r->p += head + len;
-    return 0;
 }
 
 /* --------------------------------------------------------------- field values */
@@ -367,11 +325,10 @@ static int parse(Codec *c, Reader *r, PyObject **values) {
             have_version = 1;
             continue;
         }
+        /* an unknown key (a newer schema's field): the checkers validate its value as msgpack
+         * and ignore it; that rare case is theirs */
         int i = find_field(c, key, key_len);
-        if (i < 0) {
-            if (skip(r, 0) < 0) return -1;
-            continue;
-        }
+        if (i < 0) return -1;
         if (values[i] != NULL) return -1;  /* a repeated key */
         const Field *f = &c->fields[i];
         PyObject *value = NULL;
@@ -972,7 +929,9 @@ static PyObject *Sender_put(Sender *s, PyObject *const *args, Py_ssize_t nargs, 
     s->published++;
     PyObject *res = PyObject_CallOneArg(s->put, payload);
     Py_DECREF(payload);
-    return res;
+    if (res == NULL) return NULL;
+    Py_DECREF(res);
+    Py_RETURN_NONE;
 }
 
 static int Sender_init(Sender *s, PyObject *args, PyObject *kwargs) {
@@ -1143,7 +1102,9 @@ static PyObject *Receiver_call(Receiver *rc, PyObject *args, PyObject *kwargs) {
              && PyObject_SetAttr(rc->sub, str_latest_rx_s, now) == 0;
     if (ok && rc->handler != NULL) {
         PyObject *r = PyObject_CallOneArg(rc->handler, msg);
-        if (r == NULL) ok = report(rc, str_handler_failed, NULL) == 0;  /* never kill the thread */
+        /* never let a handler bug kill the thread; a BaseException (SystemExit) passes on */
+        if (r == NULL)
+            ok = PyErr_ExceptionMatches(PyExc_Exception) && report(rc, str_handler_failed, NULL) == 0;
         Py_XDECREF(r);
     }
     if (rc->lock != NULL) {

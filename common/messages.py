@@ -278,7 +278,7 @@ def _build_codec(cls: type) -> _Codec:
         env[f"check{i}"] = check  # for a value known to be present
         env[f"slow{i}"] = _missing_or(mtype, name, check)  # a fast test's fallback
         if spec.kind == "vec":
-            slot = cls.__dict__[name]
+            slot = _slot_of(cls, name)  # a base class's, for an inherited field
             if not isinstance(slot, _ArrayField):  # install once, over the dataclass's slot
                 slot = _ArrayField(slot)
                 setattr(cls, name, slot)
@@ -336,7 +336,10 @@ def _build_codec(cls: type) -> _Codec:
             "        return decode_checked(payload)",
             *(f"    {line}" for line in build)]
     struct = msgspec.defstruct(f"{mtype}Wire", [("v", Literal[cls.VERSION])]
-                               + [(name, _wire_type(spec)) for name, spec in specs], gc=False)
+                               + [(name, _wire_type(spec)) for name, spec in specs], gc=False,
+                               # an unknown key goes to the checkers, which check its value
+                               # as msgpack (msgspec would skip it unchecked)
+                               forbid_unknown_fields=True)
     env["parse"] = msgspec.msgpack.Decoder(struct).decode
     env["decode_checked"] = cls.decode_checked
     source = "\n".join(enc + [""] + dec + [""] + wire)

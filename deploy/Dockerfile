@@ -41,6 +41,9 @@ COPY pyproject.toml README.md* /src/
 COPY common /src/common
 COPY services /src/services
 COPY benchmarks /src/benchmarks
+# the project's own wheel, built on the host with its C compiler (deploy/build-image.sh):
+# it carries the compiled hot path (common/_fastpath.c), which the base has no compiler for
+COPY deploy/project-wheel/ /src/project-wheel/
 
 # ---- the image: the deps venv (one layer, rebuilt only when the wheelhouse or
 # pyproject.toml change), then the project itself from the repo (it is on no index).
@@ -60,9 +63,17 @@ ENTRYPOINT ["teleop"]
 CMD ["--help"]
 COPY --from=deps /opt/teleop /opt/teleop
 COPY --from=src /src /src
+# The project: from the host-built wheel when there is one, else from the sources (then
+# without the compiled hot path: the base has no C compiler, and the Python path serves).
 # The last step compiles the hand mappers' numba kernels into the image (numba's cache sits
 # beside them), so a hand_mapper container does not spend seconds compiling at every start.
-RUN pip install --no-index --no-deps --no-build-isolation /src \
-    && rm -rf /src \
+RUN set -eu; \
+    if ls /src/project-wheel/dexteleop-*.whl >/dev/null 2>&1; then \
+        pip install --no-index --no-deps /src/project-wheel/dexteleop-*.whl; \
+    else \
+        pip install --no-index --no-deps --no-build-isolation /src; \
+    fi; \
+    rm -rf /src \
     && python3 -c 'import common.config, services' \
+    && python3 -c 'from common.fastpath import compiled; print("compiled hot path:", compiled is not None)' \
     && python3 -c 'from common.mapping.hand.mapper import create_mapper; [create_mapper("casia", m) for m in ("hybrid", "direct_cartesian")]'

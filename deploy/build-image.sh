@@ -26,6 +26,16 @@ else
   "$here/build-wheelhouse.sh"
 fi
 
+# The project's own wheel, built here because the image has no C compiler: it carries the
+# compiled hot path (common/_fastpath.c). Its build backend comes from the wheelhouse when
+# there is one. Rebuilt every time (a few seconds): it holds the sources of this checkout.
+rm -rf "$here/project-wheel" && mkdir -p "$here/project-wheel"
+find_links=()
+if ls "$here"/wheelhouse/*.whl >/dev/null 2>&1; then
+  find_links=(--no-index --find-links "$here/wheelhouse")
+fi
+"${PYTHON:-python3}" -m pip wheel -q --no-deps "${find_links[@]}" -w "$here/project-wheel" "$repo"
+
 # The legacy builder is what a Docker engine without buildx has; it reads the same file.
 docker build --pull=false -f "$here/Dockerfile" --build-arg "BASE_IMAGE=$base" -t "$image" "$repo"
 echo "built $image on $base in $(( $(date +%s) - start_s )) s"

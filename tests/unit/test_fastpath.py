@@ -282,12 +282,16 @@ def test_a_valid_payload_is_decoded_by_c_alone(cls):
     payloads = [_example(cls).stamped(9, 1_000).encode(), _map(_valid_pairs(cls))]
     vec_pairs = [(k, _as_float32(v)) for k, v in _valid_pairs(cls)]
     payloads.append(_map(vec_pairs))  # float32 elements: taken as they are, too
-    payloads.append(_map(_valid_pairs(cls) + [(_pack("extra"), _pack({"n": [1, b"x"]}))]))
     codec = _c_only_codec(cls)
     for payload in payloads:
         assert _outcome(codec.decode, payload) == _outcome(m._codec_of(cls).decode_py, payload)
         msg = codec.decode(payload)
         assert codec.encode(msg) == m._codec_of(cls).encode_py(msg)  # WireFloats: in C too
+    # an unknown key is the one valid case C leaves to Python (its value is checked there)
+    extra = _map(_valid_pairs(cls) + [(_pack("extra"), _pack({"n": [1, b"x"]}))])
+    with pytest.raises(AssertionError):
+        codec.decode(extra)
+    assert cls.decode(extra).encode() == cls.decode_checked(extra).encode()
 
 
 @needs_compiled
@@ -301,9 +305,8 @@ def test_a_message_of_native_values_is_encoded_by_c_alone(cls):
 def test_unknown_keys_decode_as_the_checkers_decide():
     # decode_checked defines what is valid, and refuses these as "not msgpack": an unknown
     # key that is not UTF-8, or whose value holds a non-UTF-8 string, a map with an int key
-    # or a timestamp ext of a bad length. The C path skips an unknown key (parse() and
-    # skip() in common/_fastpath.c) without checking any of that and accepts them; so does
-    # msgspec's decode_py, which the C path mirrors.
+    # or a timestamp ext of a bad length. Skipping an unknown key unchecked (as the C path and
+    # msgspec both did) accepted them: both now hand an unknown key to the checkers.
     pairs = _valid_pairs(m.ArmTarget)
     for extra in [(b"\xa2\xff\xfe", b"\x01"), (b"\xa1z", b"\xa2\xff\xfe"),
                   (b"\xa1z", b"\x81\x01\x02"), (b"\xa1z", b"\xd5\xff\x00\x00")]:

@@ -282,3 +282,19 @@ def test_any_numeric_array_is_sent_as_floats(dtype):
     wire = msgpack.unpackb(ArmTarget(q_rad=q).encode())["q_rad"]
     assert wire == [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     assert all(type(v) is float for v in wire)
+
+
+@dataclasses.dataclass(slots=True, kw_only=True)
+class _TaggedArmTarget(ArmTarget):
+    """A lab's own message: ArmTarget plus a field (it inherits the vector field q_rad)."""
+
+    tag: str = m._scalar("str", "")
+
+
+def test_a_subclass_inheriting_a_vector_field_round_trips():
+    # the codec once looked the vector's slot up in the subclass's own __dict__ only: KeyError
+    msg = _TaggedArmTarget(q_rad=np.linspace(0.0, 0.8, 9), tag="left").stamped(3)
+    back = _TaggedArmTarget.decode(msg.encode())
+    assert back.tag == "left"
+    np.testing.assert_array_equal(back.q_rad, msg.q_rad)
+    assert back.encode() == msg.encode()
