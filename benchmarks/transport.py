@@ -20,6 +20,7 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
+import zenoh
 
 from common.config import ServiceConfig, ZenohConfig, load_config, register
 from common.fastpath import compiled
@@ -105,7 +106,15 @@ def run(argv: Sequence[str] = ()) -> dict:
         project_pub = node.publisher(PING_KEY, ImuSample)
         node.subscriber(PONG_KEY, ImuSample, lambda m: got.set())
         raw_pub = session.declare_publisher(f"teleop/{rig}/{RAW_PING_KEY}")
-        raw_sub = session.declare_subscriber(f"teleop/{rig}/{RAW_PONG_KEY}", lambda s: got.set())
+        received: list[bytes] = [b""]
+
+        def raw_received(sample: zenoh.Sample) -> None:
+            # what any receiver does, raw or not: take the payload (the echoes do too). Left
+            # out, the ratio would charge the project for reading bytes, not for checking them.
+            received[0] = sample.payload.to_bytes()
+            got.set()
+
+        raw_sub = session.declare_subscriber(f"teleop/{rig}/{RAW_PONG_KEY}", raw_received)
         sample = ImuSample(hand_quat=np.array([0.7071068, 0.0, 0.7071068, 0.0]))
         raw_payload = sample.stamped(1).encode()
 
