@@ -104,6 +104,9 @@ class Subscriber(Generic[M]):
     up inside Zenoh, so the output never lags behind the operator by a growing backlog.
     ``every(msg)``, if given, still sees every valid sample, on the receive thread without the
     lock: for cheap, thread-safe bookkeeping such as collecting calibration readings.
+
+    The Zenoh callback is the compiled ``Receiver`` where :mod:`common.fastpath` has it;
+    :meth:`_on_sample` is the same in Python, the reference and the fallback.
     """
 
     def __init__(self, session: zenoh.Session, key: str, msg_type: type[M],
