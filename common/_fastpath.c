@@ -21,6 +21,9 @@
 #include <stdint.h>
 #include <string.h>
 
+/* The length checks below hold a 32-bit msgpack length, and 9 * that, in a Py_ssize_t. */
+_Static_assert(sizeof(Py_ssize_t) >= 8, "common._fastpath needs a 64-bit build");
+
 enum { K_INT, K_FLOAT, K_BOOL, K_STR, K_VEC, K_STRS, K_MAP };
 
 #define MAX_FIELDS 32
@@ -54,6 +57,7 @@ typedef struct {
     PyObject *fallback_decode;
     PyObject *fallback_encode;
     double quat_sq_lo, quat_sq_hi;
+    int init_called, ready;  /* __init__ runs once, and only a finished one is used */
 } Codec;
 
 /* ------------------------------------------------------------------------ reading */
@@ -169,7 +173,7 @@ static PyObject *read_int_field(Reader *r, const Field *f) {
         return PyLong_FromLongLong(v);
     }
     if (got == 2) {
-        if (f->has_hi) return NULL;  /* every int bound here is far below 2**63 */
+        if (f->has_hi) return NULL;  /* int bounds are int64: above any of them */
         return PyLong_FromUnsignedLongLong(u);
     }
     return NULL;
@@ -356,7 +360,13 @@ static int parse(Codec *c, Reader *r, PyObject **values) {
     return 0;
 }
 
+static PyObject *not_ready(const char *what) {
+    PyErr_Format(PyExc_RuntimeError, "%s used before __init__", what);
+    return NULL;
+}
+
 static PyObject *Codec_decode(Codec *c, PyObject *payload) {
+    if (!c->ready) return not_ready("Codec");
     Py_buffer view;
     if (PyObject_GetBuffer(payload, &view, PyBUF_SIMPLE) < 0) {
         PyErr_Clear();
@@ -582,6 +592,7 @@ static int write_field(Codec *c, Writer *w, const Field *f, PyObject *value) {
 }
 
 static PyObject *Codec_encode(Codec *c, PyObject *msg) {
+    if (!c->ready) return not_ready("Codec");
     Writer w;
     w.buf = w.inline_buf;
     w.len = 0;
@@ -628,6 +639,17 @@ static int optional_double(PyObject *obj, int *has, double *out) {
     return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
 }
 
+static int optional_ll(PyObject *obj, int *has, long long *out) {
+    *has = obj != Py_None;
+    if (!*has) return 0;
+    if (!PyLong_Check(obj)) {
+        PyErr_SetString(PyExc_TypeError, "an int field's bounds must be ints");
+        return -1;
+    }
+    *out = PyLong_AsLongLong(obj);
+    return (*out == -1 && PyErr_Occurred()) ? -1 : 0;
+}
+
 static const char *KIND_NAMES[] = {"int", "float", "bool", "str", "vec", "strs", "map"};
 
 /* Codec(cls, version, fields, wirefloats, ndarray, post_init, fallback_decode,
@@ -641,10 +663,11 @@ static int Codec_init(Codec *c, PyObject *args, PyObject *kwargs) {
     static char *names[] = {"cls", "version", "fields", "wirefloats", "ndarray",
                             "post_init", "fallback_decode", "fallback_encode", "quat_sq_lo",
                             "quat_sq_hi", NULL};
-    if (c->cls != NULL) {
+    if (c->init_called) {
         PyErr_SetString(PyExc_TypeError, "a Codec is initialised once");
         return -1;
     }
+    c->init_called = 1;
     if (!PyArg_ParseTupleAndKeywords(args, kwargs, "O!LO!O!O!OOOdd", names, &PyType_Type, &cls, &version,
                                      &PyTuple_Type, &fields, &PyType_Type, &wirefloats,
                                      &PyType_Type, &ndarray, &post_init, &dec, &enc,
@@ -664,7 +687,7 @@ static int Codec_init(Codec *c, PyObject *args, PyObject *kwargs) {
         PyObject *name, *kind, *length, *lo, *hi, *choices, *slot;
         Py_ssize_t stride;
         int quat;
-        if (!PyArg_ParseTuple(PyTuple_GET_ITEM(fields, i), "UOOnpOOOO;a field is (name, kind, "
+        if (!PyArg_ParseTuple(PyTuple_GET_ITEM(fields, i), "UUOnpOOOO;a field is (name, kind, "
                               "length, stride, quat, lo, hi, choices, slot)", &name, &kind, &length, &stride, &quat, &lo, &hi, &choices, &slot))
             return -1;
         c->nfields = i + 1;  /* from here on dealloc releases this field */
@@ -683,11 +706,12 @@ static int Codec_init(Codec *c, PyObject *args, PyObject *kwargs) {
         if (f->length == -1 && PyErr_Occurred()) return -1;
         f->stride = stride < 1 ? 1 : stride;
         f->quat = quat;
-        if (optional_double(lo, &f->has_lo, &f->lo) < 0) return -1;
-        if (optional_double(hi, &f->has_hi, &f->hi) < 0) return -1;
-        if (f->kind == K_INT) {  /* the integers the checker's compare with lo/hi lets through */
-            if (f->has_lo) f->ilo = (long long)ceil(f->lo);
-            if (f->has_hi) f->ihi = (long long)floor(f->hi);
+        if (f->kind == K_INT) {  /* exact int bounds (int64), made by common.messages */
+            if (optional_ll(lo, &f->has_lo, &f->ilo) < 0) return -1;
+            if (optional_ll(hi, &f->has_hi, &f->ihi) < 0) return -1;
+        } else {
+            if (optional_double(lo, &f->has_lo, &f->lo) < 0) return -1;
+            if (optional_double(hi, &f->has_hi, &f->hi) < 0) return -1;
         }
         if (choices != Py_None) {
             if (!PyFrozenSet_CheckExact(choices)) {
@@ -716,6 +740,7 @@ static int Codec_init(Codec *c, PyObject *args, PyObject *kwargs) {
     if (post_init != Py_None) { Py_INCREF(post_init); c->post_init = post_init; }
     Py_INCREF(dec); c->fallback_decode = dec;
     Py_INCREF(enc); c->fallback_encode = enc;
+    c->ready = 1;
     return 0;
 }
 
@@ -866,6 +891,7 @@ typedef struct {
     PyObject *seq_slot, *t_slot, *src_slot;
     long long seq;
     long long published;  /* "value": the publisher's counter handle */
+    int init_called, ready;
 } Sender;
 
 static PyObject *str_encode;  /* interned names, set at module init */
@@ -877,6 +903,7 @@ static int set_slot(PyObject *slot, PyObject *obj, PyObject *value) {
 }
 
 static PyObject *Sender_put(Sender *s, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+    if (!s->ready) return not_ready("Sender");
     PyObject *msg = NULL, *src = Py_None;
     Py_ssize_t nkw = kwnames == NULL ? 0 : PyTuple_GET_SIZE(kwnames);
     if (nargs + nkw < 1 || nargs + nkw > 2) {
@@ -938,10 +965,11 @@ static int Sender_init(Sender *s, PyObject *args, PyObject *kwargs) {
     PyObject *key, *msg_type, *encode, *put, *seq_slot, *t_slot, *src_slot;
     static char *names[] = {"key", "msg_type", "encode", "put", "seq_slot", "t_slot",
                             "src_slot", NULL};
-    if (s->key != NULL) {
+    if (s->init_called) {
         PyErr_SetString(PyExc_TypeError, "a Sender is initialised once");
         return -1;
     }
+    s->init_called = 1;
     if (!PyArg_ParseTupleAndKeywords(args, kwargs, "UO!OOOOO", names, &key, &PyType_Type,
                                      &msg_type, &encode, &put, &seq_slot, &t_slot, &src_slot))
         return -1;
@@ -959,6 +987,7 @@ static int Sender_init(Sender *s, PyObject *args, PyObject *kwargs) {
     Py_INCREF(seq_slot); s->seq_slot = seq_slot;
     Py_INCREF(t_slot); s->t_slot = t_slot;
     Py_INCREF(src_slot); s->src_slot = src_slot;
+    s->ready = 1;
     return 0;
 }
 
@@ -1019,6 +1048,7 @@ typedef struct {
     PyObject *dispatch;      /* NULL: deliver here */
     PyObject *message_error;
     long long received;      /* "value": the subscriber's received counter handle */
+    int init_called, ready;
 } Receiver;
 
 /* Call sub.<method>(exception, *extra) with the raised exception; 0 on success. */
@@ -1027,8 +1057,14 @@ static int report(Receiver *rc, PyObject *method, PyObject *extra) {
     PyErr_Fetch(&type, &value, &tb);
     PyErr_NormalizeException(&type, &value, &tb);
     if (tb != NULL && value != NULL) PyException_SetTraceback(value, tb);
+    /* as inside Python's ``except ... as exc``: sys.exc_info() is the exception, and one
+     * the method raises chains to it */
+    PyObject *handled = PyErr_GetHandledException();
+    PyErr_SetHandledException(value);
     PyObject *res = value == NULL ? NULL
                   : PyObject_CallMethodObjArgs(rc->sub, method, value, extra, NULL);
+    PyErr_SetHandledException(handled);
+    Py_XDECREF(handled);
     Py_XDECREF(type);
     Py_XDECREF(value);
     Py_XDECREF(tb);
@@ -1038,6 +1074,7 @@ static int report(Receiver *rc, PyObject *method, PyObject *extra) {
 }
 
 static PyObject *Receiver_call(Receiver *rc, PyObject *args, PyObject *kwargs) {
+    if (!rc->ready) return not_ready("Receiver");
     PyObject *sample;
     if (kwargs != NULL || !PyArg_UnpackTuple(args, "Receiver", 1, 1, &sample)) {
         if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "Receiver(sample)");
@@ -1131,10 +1168,11 @@ static int Receiver_init(Receiver *rc, PyObject *args, PyObject *kwargs) {
     PyObject *sub, *decode, *window, *lock, *handler, *dispatch, *message_error;
     static char *names[] = {"sub", "decode", "window", "lock", "handler", "dispatch",
                             "message_error", NULL};
-    if (rc->sub != NULL) {
+    if (rc->init_called) {
         PyErr_SetString(PyExc_TypeError, "a Receiver is initialised once");
         return -1;
     }
+    rc->init_called = 1;
     if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOOOOOO", names, &sub, &decode, &window,
                                      &lock, &handler, &dispatch, &message_error))
         return -1;
@@ -1151,6 +1189,7 @@ static int Receiver_init(Receiver *rc, PyObject *args, PyObject *kwargs) {
     if (handler != Py_None) { Py_INCREF(handler); rc->handler = handler; }
     if (dispatch != Py_None) { Py_INCREF(dispatch); rc->dispatch = dispatch; }
     Py_INCREF(message_error); rc->message_error = message_error;
+    rc->ready = 1;
     return 0;
 }
 
@@ -1163,6 +1202,7 @@ static int Receiver_traverse(Receiver *rc, visitproc visit, void *arg) {
     Py_VISIT(rc->release);
     Py_VISIT(rc->handler);
     Py_VISIT(rc->dispatch);
+    Py_VISIT(rc->message_error);
     return 0;
 }
 

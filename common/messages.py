@@ -352,6 +352,9 @@ def _build_codec(cls: type) -> _Codec:
     return _Codec(env["to_dict"], env["from_dict"], encode, decode, encode_py, decode_py)
 
 
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1  # the compiled codec's int bounds
+
+
 def _compiled_codec(cls: type, specs: list[tuple[str, Spec]], decode_py: Callable[[Any], Any],
                     encode_py: Callable[[Any], bytes]) -> Any:
     """The C codec of ``cls``, configured from its specs; it falls back to the given
@@ -361,9 +364,13 @@ def _compiled_codec(cls: type, specs: list[tuple[str, Spec]], decode_py: Callabl
         slot = _slot_of(cls, name)
         if isinstance(slot, _ArrayField):
             slot = slot.slot  # store the wire value itself; the descriptor converts on read
-        fields.append((name, spec.kind, spec.length, spec.stride, spec.quat,
-                       None if spec.lo is None else float(spec.lo),
-                       None if spec.hi is None else float(spec.hi),
+        if spec.kind == "int":  # the integers the checker's compare with lo / hi lets pass
+            lo = None if spec.lo is None else max(math.ceil(spec.lo), _INT64_MIN)
+            hi = None if spec.hi is None else min(math.floor(spec.hi), _INT64_MAX)
+        else:
+            lo = None if spec.lo is None else float(spec.lo)
+            hi = None if spec.hi is None else float(spec.hi)
+        fields.append((name, spec.kind, spec.length, spec.stride, spec.quat, lo, hi,
                        None if spec.choices is None else frozenset(spec.choices), slot))
     return _fastpath.Codec(cls, cls.VERSION, tuple(fields), WireFloats, np.ndarray,
                            getattr(cls, "__post_init__", None), decode_py, encode_py,

@@ -1,6 +1,6 @@
 """Review findings on common/_fastpath.c, as tests (the helper's ASan/UBSan review).
 
-Each test fails on the code it was written against; see the report for the fix.
+Each test failed on the code it was written against (now fixed in common/_fastpath.c).
 """
 
 from __future__ import annotations
