@@ -21,6 +21,8 @@ chooses Python on purpose, e.g. to compare the two.
 from __future__ import annotations
 
 import os
+import warnings
+from pathlib import Path
 from types import ModuleType
 
 compiled: ModuleType | None
@@ -30,5 +32,18 @@ except ImportError:  # installed without a C compiler
     compiled = None
 if os.environ.get("DEXTELEOP_PURE_PYTHON") == "1":
     compiled = None
+
+
+def _source_is_newer(module: ModuleType) -> bool:
+    """True in a checkout whose ``_fastpath.c`` changed after the extension was built."""
+    built = Path(module.__file__ or "")
+    source = built.with_name("_fastpath.c")
+    return built.is_file() and source.is_file() and source.stat().st_mtime > built.stat().st_mtime
+
+
+if compiled is not None and _source_is_newer(compiled):
+    # an editable install builds the extension once: a pull or an edit of the C needs a rebuild
+    warnings.warn("common/_fastpath.c is newer than the built extension: rebuild it with "
+                  "`bash scripts/setup.sh` (or `.venv/bin/pip install -e .`)", stacklevel=1)
 
 __all__ = ["compiled"]

@@ -932,3 +932,24 @@ def test_pure_python_fallback_passes_the_codec_subscriber_and_metrics_tests():
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert "COMPILED_CODEC False None" in proc.stdout
     assert " passed" in proc.stdout and "skipped" not in proc.stdout
+
+
+def test_a_checkout_whose_c_source_changed_after_the_build_is_told_to_rebuild(tmp_path):
+    # an editable install builds the extension once; a pull that changes the C must not go
+    # on testing the old binary unnoticed
+    import os
+    import types
+
+    from common import fastpath
+
+    built = tmp_path / "_fastpath.cpython-311-x86_64-linux-gnu.so"
+    source = tmp_path / "_fastpath.c"
+    built.write_bytes(b"")
+    source.write_text("")
+    module = types.ModuleType("_fastpath")
+    module.__file__ = str(built)
+    os.utime(source, (1_000, 1_000))
+    os.utime(built, (2_000, 2_000))
+    assert not fastpath._source_is_newer(module)
+    os.utime(source, (3_000, 3_000))
+    assert fastpath._source_is_newer(module)
