@@ -9,6 +9,7 @@ from typing import Any, TypeVar
 
 import zenoh
 
+from common.fastpath import compiled
 from common.messages import ControlReply, ControlRequest, Message, MessageError, Metrics
 from common.transport.metrics import MetricsRegistry
 from common.transport.pubsub import Publisher, Subscriber, full_key
@@ -31,6 +32,9 @@ class Node:
         self.rig = rig
         self.service = service
         self.metrics = MetricsRegistry()
+        # which hot path this process runs, for `teleop status` (an image without the
+        # compiled part still works, only slower: this is where one sees it)
+        self.metrics.set_value("hot_path", "python" if compiled is None else "compiled")
         self.lock = threading.RLock()
         self._declared: list = []
         self._token = session.liveliness().declare_token(full_key(rig, f"@alive/{service}"))

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from common.config import ZenohConfig
+from common.fastpath import compiled
 from common.messages import ImuSample
 from common.transport import Node, alive_services, open_session
 from tests.conftest import free_port, wait_for
@@ -93,8 +94,11 @@ def test_status_shows_a_service_appear_and_disappear(processes, rig, router):
                  what="bench_echo to appear")
         out = subprocess.run(
             [sys.executable, "-m", "services.cli", "status", "--rig", rig, "--mode", "client",
-             "--connect", router], capture_output=True, text=True, timeout=30).stdout
+             "--connect", router, "--listen-s", "2.5"],  # > 2 metrics periods of 1 s
+            capture_output=True, text=True, timeout=30).stdout
         assert "bench_echo" in out and "alive" in out
+        hot_path = "python" if compiled is None else "compiled"
+        assert f"hot_path={hot_path}" in out  # which path the service runs, from its metrics
         echo.send_signal(signal.SIGTERM)
         echo.wait(5)
         wait_for(lambda: "bench_echo" not in alive_services(session, rig), 5, period_s=0.1,
