@@ -106,12 +106,10 @@ def run(argv: Sequence[str] = ()) -> dict:
         project_pub = node.publisher(PING_KEY, ImuSample)
         node.subscriber(PONG_KEY, ImuSample, lambda m: got.set())
         raw_pub = session.declare_publisher(f"teleop/{rig}/{RAW_PING_KEY}")
-        received: list[bytes] = [b""]
-
         def raw_received(sample: zenoh.Sample) -> None:
             # what any receiver does, raw or not: take the payload (the echoes do too). Left
             # out, the ratio would charge the project for reading bytes, not for checking them.
-            received[0] = sample.payload.to_bytes()
+            sample.payload.to_bytes()
             got.set()
 
         raw_sub = session.declare_subscriber(f"teleop/{rig}/{RAW_PONG_KEY}", raw_received)

@@ -20,6 +20,7 @@
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+#include <time.h>
 
 /* The length checks below hold a 32-bit msgpack length, and 9 * that, in a Py_ssize_t. */
 _Static_assert(sizeof(Py_ssize_t) >= 8, "common._fastpath needs a 64-bit build");
@@ -41,7 +42,7 @@ typedef struct {
     int quat;
     int has_lo, has_hi;
     double lo, hi;         /* float bounds (vec elements, float) */
-    long long ilo, ihi;    /* int bounds: ceil(lo), floor(hi) */
+    long long ilo, ihi;    /* int bounds, exact (common.messages clamps them to int64) */
     PyObject *choices;     /* frozenset of str, or NULL */
 } Field;
 
@@ -164,6 +165,14 @@ static int read_float(Reader *r, double *d) {
 /* Each reader returns a new reference, or NULL: with an exception set only for a real
  * error (memory); without one for "not accepted here, ask the Python decoder". */
 
+static PyObject *read_bool(Reader *r) {
+    if (!need(r, 1) || (*r->p != 0xc2 && *r->p != 0xc3)) return NULL;
+    PyObject *value = *r->p == 0xc3 ? Py_True : Py_False;
+    r->p += 1;
+    Py_INCREF(value);
+    return value;
+}
+
 static PyObject *read_int_field(Reader *r, const Field *f) {
     long long v;
     unsigned long long u;
@@ -272,9 +281,7 @@ static PyObject *read_map_field(Reader *r) {
         if (need(r, 1)) {
             unsigned char b = *r->p;
             if (b == 0xc2 || b == 0xc3) {
-                value = b == 0xc3 ? Py_True : Py_False;
-                Py_INCREF(value);
-                r->p += 1;
+                value = read_bool(r);
             } else if (b == 0xca || b == 0xcb) {
                 double d;
                 if (read_float(r, &d) == 0 && isfinite(d)) value = PyFloat_FromDouble(d);
@@ -339,13 +346,7 @@ static int parse(Codec *c, Reader *r, PyObject **values) {
         switch (f->kind) {
         case K_INT: value = read_int_field(r, f); break;
         case K_FLOAT: value = read_float_field(r, f); break;
-        case K_BOOL:
-            if (need(r, 1) && (*r->p == 0xc2 || *r->p == 0xc3)) {
-                value = *r->p == 0xc3 ? Py_True : Py_False;
-                Py_INCREF(value);
-                r->p += 1;
-            }
-            break;
+        case K_BOOL: value = read_bool(r); break;
         case K_STR: value = read_str_field(r, f); break;
         case K_VEC: value = read_vec_field(c, r, f); break;
         case K_STRS: value = read_strs_field(r); break;
@@ -456,6 +457,10 @@ static int write_str(Writer *w, const char *s, Py_ssize_t n) {
     return write_bytes(w, s, n);
 }
 
+static int write_bool(Writer *w, PyObject *value) {
+    return write_bytes(w, value == Py_True ? "\xc3" : "\xc2", 1);
+}
+
 static int write_double(Writer *w, double d) {
     if (grow(w, 9) < 0) return -1;
     uint64_t x;
@@ -508,14 +513,20 @@ static int write_pystr(Writer *w, PyObject *value) {
     return write_str(w, s, n);
 }
 
+/* The writers below write as they check: a value not written as it is (status 1) makes
+ * Codec_encode drop the whole buffer and ask the Python encoder, so nothing half-written
+ * is ever sent. None of them runs Python code, so nothing changes under them meanwhile. */
+
 static int write_vec(Codec *c, Writer *w, PyObject *value) {
     PyTypeObject *t = Py_TYPE(value);
     if (t == c->wirefloats) {
         Py_ssize_t n = PyList_GET_SIZE(value);
-        for (Py_ssize_t i = 0; i < n; i++)
-            if (!PyFloat_CheckExact(PyList_GET_ITEM(value, i))) return 1;
         if (write_array_header(w, n) < 0 || grow(w, 9 * n) < 0) return -1;
-        for (Py_ssize_t i = 0; i < n; i++) write_double(w, PyFloat_AS_DOUBLE(PyList_GET_ITEM(value, i)));
+        for (Py_ssize_t i = 0; i < n; i++) {
+            PyObject *item = PyList_GET_ITEM(value, i);
+            if (!PyFloat_CheckExact(item)) return 1;
+            write_double(w, PyFloat_AS_DOUBLE(item));
+        }
         return 0;
     }
     if (t != c->ndarray) return 1;
@@ -539,11 +550,10 @@ static int write_vec(Codec *c, Writer *w, PyObject *value) {
 static int write_strs(Writer *w, PyObject *value) {
     if (!PyList_CheckExact(value)) return 1;
     Py_ssize_t n = PyList_GET_SIZE(value);
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (!PyUnicode_CheckExact(PyList_GET_ITEM(value, i))) return 1;
     if (write_array_header(w, n) < 0) return -1;
     for (Py_ssize_t i = 0; i < n; i++) {
-        int status = write_pystr(w, PyList_GET_ITEM(value, i));
+        PyObject *item = PyList_GET_ITEM(value, i);
+        int status = PyUnicode_CheckExact(item) ? write_pystr(w, item) : 1;
         if (status) return status;
     }
     return 0;
@@ -551,27 +561,19 @@ static int write_strs(Writer *w, PyObject *value) {
 
 static int write_map(Writer *w, PyObject *value) {
     if (!PyDict_CheckExact(value)) return 1;
+    if (write_map_header(w, PyDict_GET_SIZE(value)) < 0) return -1;
     Py_ssize_t pos = 0;
     PyObject *k, *v;
     while (PyDict_Next(value, &pos, &k, &v)) {
-        if (!PyUnicode_CheckExact(k)) return 1;
-        if (!(v == Py_True || v == Py_False || PyLong_CheckExact(v) || PyFloat_CheckExact(v)
-              || PyUnicode_CheckExact(v))) return 1;
-    }
-    if (write_map_header(w, PyDict_GET_SIZE(value)) < 0) return -1;
-    pos = 0;
-    while (PyDict_Next(value, &pos, &k, &v)) {
-        int status = write_pystr(w, k);
-        if (status) return status;
-        if (v == Py_True || v == Py_False) {
-            if (write_bytes(w, v == Py_True ? "\xc3" : "\xc2", 1) < 0) return -1;
-        } else if (PyLong_CheckExact(v)) {
-            if ((status = write_pylong(w, v)) != 0) return status;
-        } else if (PyFloat_CheckExact(v)) {
-            if (write_double(w, PyFloat_AS_DOUBLE(v)) < 0) return -1;
-        } else if ((status = write_pystr(w, v)) != 0) {
-            return status;
+        int status = PyUnicode_CheckExact(k) ? write_pystr(w, k) : 1;
+        if (status == 0) {
+            if (v == Py_True || v == Py_False) status = write_bool(w, v);
+            else if (PyLong_CheckExact(v)) status = write_pylong(w, v);
+            else if (PyFloat_CheckExact(v)) status = write_double(w, PyFloat_AS_DOUBLE(v));
+            else if (PyUnicode_CheckExact(v)) status = write_pystr(w, v);
+            else status = 1;
         }
+        if (status) return status;
     }
     return 0;
 }
@@ -580,9 +582,7 @@ static int write_field(Codec *c, Writer *w, const Field *f, PyObject *value) {
     switch (f->kind) {
     case K_INT: return PyLong_CheckExact(value) ? write_pylong(w, value) : 1;
     case K_FLOAT: return PyFloat_CheckExact(value) ? write_double(w, PyFloat_AS_DOUBLE(value)) : 1;
-    case K_BOOL:
-        if (value != Py_True && value != Py_False) return 1;
-        return write_bytes(w, value == Py_True ? "\xc3" : "\xc2", 1);
+    case K_BOOL: return (value == Py_True || value == Py_False) ? write_bool(w, value) : 1;
     case K_STR: return PyUnicode_CheckExact(value) ? write_pystr(w, value) : 1;
     case K_VEC: return write_vec(c, w, value);
     case K_STRS: return write_strs(w, value);
@@ -765,8 +765,6 @@ static PyTypeObject CodecType = {
 };
 
 /* ======================================================================== clocks */
-
-#include <time.h>
 
 static inline long long realtime_ns(void) {  /* time.time_ns() */
     struct timespec ts;
@@ -1041,9 +1039,8 @@ typedef struct {
     PyObject_HEAD
     PyObject *sub;
     PyObject *decode;
-    PyObject *window;
-    PyObject *lock;          /* NULL: no lock */
-    PyObject *acquire, *release;  /* its bound methods */
+    Window *window;
+    PyObject *acquire, *release;  /* the node lock's bound methods; NULL: no lock */
     PyObject *handler;       /* NULL: none */
     PyObject *dispatch;      /* NULL: deliver here */
     PyObject *message_error;
@@ -1099,29 +1096,15 @@ static PyObject *Receiver_call(Receiver *rc, PyObject *args, PyObject *kwargs) {
     if (src == NULL) goto done;
     int has_src = PyObject_IsTrue(src);
     if (has_src < 0) { Py_DECREF(src); goto done; }
-    if (has_src) {
+    if (has_src) {  /* a decoded src_t_ns is an int >= 0; beyond int64, in floats */
         int overflow;
-        long long src_ns = PyLong_Check(src) ? PyLong_AsLongLongAndOverflow(src, &overflow) : 0;
-        double age_ms;
-        if (PyLong_Check(src) && !overflow && !(src_ns == -1 && PyErr_Occurred())) {
-            age_ms = (double)(realtime_ns() - src_ns) * 1e-6;
-        } else {  /* beyond int64, or not an int: the float way, as Python would compute */
-            PyErr_Clear();
-            double src_d = PyFloat_AsDouble(src);
-            if (src_d == -1.0 && PyErr_Occurred()) { Py_DECREF(src); goto done; }
-            age_ms = ((double)realtime_ns() - src_d) * 1e-6;
+        long long src_ns = PyLong_AsLongLongAndOverflow(src, &overflow);
+        double age_ms = overflow ? ((double)realtime_ns() - PyLong_AsDouble(src)) * 1e-6
+                                 : (double)(realtime_ns() - src_ns) * 1e-6;
+        if (PyErr_Occurred() || window_record(rc->window, age_ms) < 0) {
+            Py_DECREF(src);
+            goto done;
         }
-        int recorded;
-        if (PyObject_TypeCheck(rc->window, &WindowType)) {
-            recorded = window_record((Window *)rc->window, age_ms);
-        } else {
-            PyObject *f = PyFloat_FromDouble(age_ms);
-            PyObject *r = f == NULL ? NULL : PyObject_CallMethod(rc->window, "record", "O", f);
-            Py_XDECREF(f);
-            recorded = r == NULL ? -1 : 0;
-            Py_XDECREF(r);
-        }
-        if (recorded < 0) { Py_DECREF(src); goto done; }
     }
     Py_DECREF(src);
     now = PyFloat_FromDouble(now_s);
@@ -1130,7 +1113,7 @@ static PyObject *Receiver_call(Receiver *rc, PyObject *args, PyObject *kwargs) {
         result = PyObject_CallFunctionObjArgs(rc->dispatch, msg, now, NULL);
         goto done;
     }
-    if (rc->lock != NULL) {
+    if (rc->acquire != NULL) {
         PyObject *r = PyObject_CallNoArgs(rc->acquire);
         if (r == NULL) goto done;
         Py_DECREF(r);
@@ -1144,7 +1127,7 @@ static PyObject *Receiver_call(Receiver *rc, PyObject *args, PyObject *kwargs) {
             ok = PyErr_ExceptionMatches(PyExc_Exception) && report(rc, str_handler_failed, NULL) == 0;
         Py_XDECREF(r);
     }
-    if (rc->lock != NULL) {
+    if (rc->release != NULL) {
         /* release even after a failure, keeping that failure for the caller */
         PyObject *type, *value, *tb;
         PyErr_Fetch(&type, &value, &tb);
@@ -1173,15 +1156,14 @@ static int Receiver_init(Receiver *rc, PyObject *args, PyObject *kwargs) {
         return -1;
     }
     rc->init_called = 1;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOOOOOO", names, &sub, &decode, &window,
-                                     &lock, &handler, &dispatch, &message_error))
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO!OOOO", names, &sub, &decode,
+                                     &WindowType, &window, &lock, &handler, &dispatch,
+                                     &message_error))
         return -1;
     Py_INCREF(sub); rc->sub = sub;
     Py_INCREF(decode); rc->decode = decode;
-    Py_INCREF(window); rc->window = window;
+    Py_INCREF(window); rc->window = (Window *)window;
     if (lock != Py_None) {
-        Py_INCREF(lock);
-        rc->lock = lock;
         rc->acquire = PyObject_GetAttr(lock, str_acquire);
         rc->release = PyObject_GetAttr(lock, str_release);
         if (rc->acquire == NULL || rc->release == NULL) return -1;
@@ -1197,7 +1179,6 @@ static int Receiver_traverse(Receiver *rc, visitproc visit, void *arg) {
     Py_VISIT(rc->sub);
     Py_VISIT(rc->decode);
     Py_VISIT(rc->window);
-    Py_VISIT(rc->lock);
     Py_VISIT(rc->acquire);
     Py_VISIT(rc->release);
     Py_VISIT(rc->handler);
@@ -1210,7 +1191,6 @@ static int Receiver_clear(Receiver *rc) {
     Py_CLEAR(rc->sub);
     Py_CLEAR(rc->decode);
     Py_CLEAR(rc->window);
-    Py_CLEAR(rc->lock);
     Py_CLEAR(rc->acquire);
     Py_CLEAR(rc->release);
     Py_CLEAR(rc->handler);
@@ -1251,8 +1231,8 @@ static PyTypeObject ReceiverType = {
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT,
     .m_name = "_fastpath",
-    .m_doc = "Compiled fast path of common.messages' codec (accepts only; Python decides "
-             "rejections).",
+    .m_doc = "The compiled hot path of every message hop: Codec, Sender, Receiver, Window "
+             "(see common/fastpath.py). It accepts only; Python decides every rejection.",
     .m_size = -1,
 };
 

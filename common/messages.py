@@ -15,7 +15,7 @@ source: this module. Whatever it does not accept as it is goes to the generated 
 codec (msgspec's parse into a ``Struct`` made from the specs, then the rules msgspec cannot
 express), and whatever that refuses to the Python checkers, which decide every rejection and
 its reason. Both fast paths only ever say yes. Without the compiled part the Python codec
-serves alone (:data:`COMPILED_CODEC` is False).
+serves alone (``common.fastpath.compiled`` is None).
 """
 
 from __future__ import annotations
@@ -33,9 +33,6 @@ import msgspec
 import numpy as np
 
 from common.fastpath import compiled as _fastpath
-
-#: True when messages go through the compiled codec (see the module docstring).
-COMPILED_CODEC = _fastpath is not None
 
 SCHEMA_VERSION = 1
 QUAT_NORM_TOLERANCE = 1e-3  # |‖q‖ − 1| allowed for a "unit" quaternion (float32 IMUs)

@@ -34,6 +34,7 @@ from common.fastpath import compiled
 from common.messages import ALL_MESSAGES, MessageError, WireFloats
 from common.transport.metrics import LatencyWindow, MetricsRegistry, _PythonRing
 from common.transport.pubsub import Publisher, Subscriber
+from tests.fake_zenoh import FakeSample, FakeSession
 
 REPO = Path(__file__).resolve().parents[2]
 needs_compiled = pytest.mark.skipif(
@@ -429,43 +430,6 @@ def test_fuzzed_field_values_encode_in_c_as_in_python(cls, data):
 # --------------------------------------------------------------------------- fakes
 
 
-class _ZenohPublisher:
-    def __init__(self) -> None:
-        self.sent: list[bytes] = []
-
-    def put(self, payload: bytes) -> None:
-        self.sent.append(payload)
-
-
-class _Session:
-    """Stands in for zenoh.Session: keeps the publisher and the subscriber callback."""
-
-    def declare_publisher(self, key):
-        self.pub = _ZenohPublisher()
-        return self.pub
-
-    def declare_subscriber(self, key, callback):
-        self.callback = callback
-        return self
-
-    def undeclare(self) -> None:
-        pass
-
-
-class _Payload:
-    def __init__(self, data: bytes) -> None:
-        self._data = data
-
-    def to_bytes(self) -> bytes:
-        return self._data
-
-
-class _Sample:
-    def __init__(self, data: bytes) -> None:
-        self.payload = _Payload(data)
-        self.key_expr = "teleop/x/k"
-
-
 @dataclasses.dataclass(slots=True, kw_only=True)
 class _TaggedReply(m.ControlReply):
     """A subclass with a field of its own: put must send it through its own encoder."""
@@ -486,7 +450,7 @@ def _publishers(cls):
     """A compiled publisher and one to drive through the Python ``Publisher.put``."""
     out = []
     for _ in range(2):
-        session, metrics = _Session(), MetricsRegistry()
+        session, metrics = FakeSession(), MetricsRegistry()
         pub = Publisher(session, "teleop/x/k", cls, metrics, "k.published")
         out.append((pub, session.pub.sent, metrics))
     return out
@@ -594,7 +558,7 @@ def _subscribers(handler_factory, lock_factory=lambda: None, **kwargs):
     """A compiled subscriber (its Zenoh callback) and one driven by ``Subscriber._on_sample``."""
     out = []
     for path in ("c", "py"):
-        session, metrics, seen = _Session(), MetricsRegistry(), []
+        session, metrics, seen = FakeSession(), MetricsRegistry(), []
         lock = lock_factory()
         sub = Subscriber(session, "teleop/x/k", m.ImuSample, handler_factory(seen, lock),
                          metrics, "k", lock, **kwargs)
@@ -638,7 +602,7 @@ def test_receiver_delivers_counts_and_rejects_as_python(lock_factory, quiet_pubs
         for seq in range(1, 8):
             now_ns = time.time_ns()
             before = time.monotonic()
-            callback(_Sample(_imu_payload(seq, now_ns - 5_000_000 if seq % 2 else 0)))
+            callback(FakeSample(_imu_payload(seq, now_ns - 5_000_000 if seq % 2 else 0)))
             assert before <= sub.latest_rx_s <= time.monotonic()
             assert sub.latest.seq == seq
             if lock is not None:  # released, even after the handler raised
@@ -646,7 +610,7 @@ def test_receiver_delivers_counts_and_rejects_as_python(lock_factory, quiet_pubs
                 lock.release()
         latest = sub.latest
         for bad in _bad_payloads():
-            callback(_Sample(bad))
+            callback(FakeSample(bad))
         assert sub.latest is latest  # a rejected sample changes nothing
         window = metrics.latencies["k.age"]
         assert window.count == 4  # odd seqs carry a source time: their age is recorded
@@ -666,7 +630,7 @@ def test_receiver_releases_the_lock_for_other_threads_after_a_handler_exception(
         quiet_pubsub_log):
     subs = _subscribers(_recording_handler, threading.RLock)
     for _, callback, _, seen, lock in subs:
-        callback(_Sample(_imu_payload(3, 1)))  # seq 3: the handler raises
+        callback(FakeSample(_imu_payload(3, 1)))  # seq 3: the handler raises
         assert seen == [3]
         got: list[bool] = []
         thread = threading.Thread(target=lambda lock=lock, got=got: got.append(
@@ -691,7 +655,7 @@ def test_receiver_lets_a_base_exception_from_the_handler_through_as_python(quiet
     outcomes = []
     for _, callback, metrics, seen, lock in _subscribers(stopping_handler, threading.Lock):
         try:
-            callback(_Sample(_imu_payload(1, 1)))
+            callback(FakeSample(_imu_payload(1, 1)))
             raised = None
         except _Stop:
             raised = _Stop
@@ -706,7 +670,7 @@ def test_receiver_hands_every_hook_and_handler_the_samples_as_python(quiet_pubsu
     hooked = {"c": [], "py": []}
     subs = []
     for path in ("c", "py"):
-        session, metrics, seen = _Session(), MetricsRegistry(), []
+        session, metrics, seen = FakeSession(), MetricsRegistry(), []
 
         def every(msg, path=path):
             hooked[path].append(msg.seq)
@@ -718,8 +682,8 @@ def test_receiver_hands_every_hook_and_handler_the_samples_as_python(quiet_pubsu
         callback = (session.callback if path == "c"
                     else lambda sample, sub=sub: Subscriber._on_sample(sub, sample))
         for seq in (1, 2, 3):
-            callback(_Sample(_imu_payload(seq, 1)))
-        callback(_Sample(b"\xc1"))
+            callback(FakeSample(_imu_payload(seq, 1)))
+        callback(FakeSample(b"\xc1"))
         subs.append((sub, metrics, seen))
     assert hooked["c"] == hooked["py"] == [1, 2, 3]
     (c_sub, c_metrics, c_seen), (py_sub, py_metrics, py_seen) = subs
@@ -735,7 +699,7 @@ def test_receiver_of_a_conflating_subscriber_hands_samples_to_the_worker():
                         threading.RLock, conflate=True)
     for sub, callback, metrics, seen, _ in subs:
         got.clear()
-        callback(_Sample(_imu_payload(4, 1)))
+        callback(FakeSample(_imu_payload(4, 1)))
         assert got.wait(2.0)
         sub.undeclare()
         assert seen == [4] and sub.latest.seq == 4
@@ -818,7 +782,7 @@ def test_encode_keeps_no_references_and_no_memory():
 
 @needs_compiled
 def test_sender_put_keeps_no_references_and_no_memory():
-    session, metrics = _Session(), MetricsRegistry()
+    session, metrics = FakeSession(), MetricsRegistry()
     pub = Publisher(session, "k", m.ArmTarget, metrics, "k.published")
     msg, wrong, src = _example(m.ArmTarget), _example(m.HandTarget), 2**40 + 12345
     sent = session.pub.sent
@@ -839,7 +803,7 @@ def test_sender_put_keeps_no_references_and_no_memory():
 
 @needs_compiled
 def test_receiver_keeps_no_references_and_no_memory(quiet_pubsub_log):
-    session, metrics = _Session(), MetricsRegistry()
+    session, metrics = FakeSession(), MetricsRegistry()
 
     def handler(msg):
         if msg.seq == 2:
@@ -847,8 +811,8 @@ def test_receiver_keeps_no_references_and_no_memory(quiet_pubsub_log):
 
     lock = threading.RLock()
     Subscriber(session, "k", m.ImuSample, handler, metrics, "k", lock)
-    samples = [_Sample(_imu_payload(1, time.time_ns())), _Sample(_imu_payload(2, 1)),
-               _Sample(b"\xc1"), _Sample(_pack({**m.ImuSample().to_dict(), "seq": -1}))]
+    samples = [FakeSample(_imu_payload(1, time.time_ns())), FakeSample(_imu_payload(2, 1)),
+               FakeSample(b"\xc1"), FakeSample(_pack({**m.ImuSample().to_dict(), "seq": -1}))]
     callback = session.callback
 
     def run():
@@ -923,14 +887,15 @@ def test_pure_python_fallback_passes_the_codec_subscriber_and_metrics_tests():
     # always runs: with the extension built, this is what keeps its fallback tested
     env = {**os.environ, "DEXTELEOP_PURE_PYTHON": "1"}
     code = ("import sys, pytest, common.messages as m, common.fastpath as f; "
-            "print('COMPILED_CODEC', m.COMPILED_CODEC, f.compiled); "
+            "c = m._codec_of(m.ImuSample); "
+            "print('python codec', c.decode is c.decode_py, f.compiled); "
             "sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', "
             "'tests/unit/test_messages.py', 'tests/unit/test_transport_subscriber.py', "
             "'tests/unit/test_transport_metrics.py']))")
     proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    assert "COMPILED_CODEC False None" in proc.stdout
+    assert "python codec True None" in proc.stdout
     assert " passed" in proc.stdout and "skipped" not in proc.stdout
 
 

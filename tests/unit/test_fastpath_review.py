@@ -17,6 +17,7 @@ from common import messages as m
 from common.fastpath import compiled
 from common.transport.metrics import MetricsRegistry
 from common.transport.pubsub import Subscriber
+from tests.fake_zenoh import FakeSample, FakeSession
 
 REPO = Path(__file__).resolve().parents[2]
 needs_compiled = pytest.mark.skipif(compiled is None, reason="common._fastpath is not built")
@@ -62,29 +63,6 @@ def test_an_object_used_before_init_raises_instead_of_crashing(call):
 # ------------------------------------------------- the exception being handled, as in Python
 
 
-class _Payload:
-    def __init__(self, data: bytes) -> None:
-        self._data = data
-
-    def to_bytes(self) -> bytes:
-        return self._data
-
-
-class _Sample:
-    def __init__(self, data: bytes) -> None:
-        self.payload = _Payload(data)
-        self.key_expr = "teleop/x/k"
-
-
-class _Session:
-    def declare_subscriber(self, key, callback):
-        self.callback = callback
-        return self
-
-    def undeclare(self) -> None:
-        pass
-
-
 def _failing(msg) -> None:
     raise RuntimeError("handler bug")
 
@@ -94,7 +72,7 @@ def _handled_during(method: str, payload: bytes) -> list[tuple[str, bool]]:
     exception being handled (``sys.exc_info()``) while that method runs?"""
     out = []
     for path in ("c", "py"):
-        session = _Session()
+        session = FakeSession()
         sub = Subscriber(session, "teleop/x/k", m.ImuSample, _failing, MetricsRegistry(), "k",
                          threading.Lock())
         seen: list[bool] = []
@@ -105,7 +83,7 @@ def _handled_during(method: str, payload: bytes) -> list[tuple[str, bool]]:
         setattr(sub, method, spy)
         callback = (session.callback if path == "c"
                     else lambda sample, sub=sub: Subscriber._on_sample(sub, sample))
-        callback(_Sample(payload))
+        callback(FakeSample(payload))
         assert len(seen) == 1
         out.append((path, seen[0]))
     assert type(session.callback) is compiled.Receiver or compiled is None
@@ -130,7 +108,7 @@ def test_rejected_runs_while_the_message_error_is_handled_as_in_python():
 def test_an_exception_raised_by_handler_failed_chains_to_the_handler_exception():
     contexts = []
     for path in ("c", "py"):
-        session = _Session()
+        session = FakeSession()
         sub = Subscriber(session, "teleop/x/k", m.ImuSample, _failing, MetricsRegistry(), "k",
                          None)
 
@@ -141,6 +119,6 @@ def test_an_exception_raised_by_handler_failed_chains_to_the_handler_exception()
         callback = (session.callback if path == "c"
                     else lambda sample, sub=sub: Subscriber._on_sample(sub, sample))
         with pytest.raises(KeyError) as info:
-            callback(_Sample(m.ImuSample().stamped(1, 1_000).encode()))
+            callback(FakeSample(m.ImuSample().stamped(1, 1_000).encode()))
         contexts.append((path, type(info.value.__context__).__name__))
     assert contexts == [("c", "RuntimeError"), ("py", "RuntimeError")]

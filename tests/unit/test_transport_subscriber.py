@@ -8,35 +8,11 @@ import time
 from common.messages import ImuSample
 from common.transport.metrics import MetricsRegistry
 from common.transport.pubsub import Subscriber
+from tests.fake_zenoh import FakeSample, FakeSession
 
 
-class _Payload:
-    def __init__(self, data: bytes) -> None:
-        self._data = data
-
-    def to_bytes(self) -> bytes:
-        return self._data
-
-
-class _Sample:
-    def __init__(self, data: bytes) -> None:
-        self.payload = _Payload(data)
-        self.key_expr = "teleop/x/operator/imu"
-
-
-class _Session:
-    """Stands in for zenoh.Session: the test calls the subscriber's callback itself."""
-
-    def declare_subscriber(self, key, callback):
-        self.callback = callback
-        return self
-
-    def undeclare(self) -> None:
-        pass
-
-
-def _sample(seq: int) -> _Sample:
-    return _Sample(ImuSample(src_t_ns=seq).stamped(seq).encode())
+def _sample(seq: int) -> FakeSample:
+    return FakeSample(ImuSample(src_t_ns=seq).stamped(seq).encode(), "teleop/x/operator/imu")
 
 
 def test_conflating_subscriber_hands_a_slow_handler_only_the_newest_sample():
@@ -48,7 +24,7 @@ def test_conflating_subscriber_hands_a_slow_handler_only_the_newest_sample():
         release.wait(2.0)
 
     metrics = MetricsRegistry()
-    session = _Session()
+    session = FakeSession()
     sub = Subscriber(session, "k", ImuSample, slow_handler, metrics, "operator/imu",
                      threading.RLock(), conflate=True)
     session.callback(_sample(1))
@@ -72,12 +48,12 @@ def test_conflating_subscriber_hands_a_slow_handler_only_the_newest_sample():
 def test_plain_subscriber_delivers_every_valid_sample_and_counts_bad_ones():
     seen: list[int] = []
     metrics = MetricsRegistry()
-    session = _Session()
+    session = FakeSession()
     Subscriber(session, "k", ImuSample, lambda m: seen.append(m.seq), metrics, "operator/imu",
                None)
     for seq in (1, 2, 3):
         session.callback(_sample(seq))
-    session.callback(_Sample(b"\x00garbage"))
+    session.callback(FakeSample(b"\x00garbage"))
     assert seen == [1, 2, 3]
     counters = metrics.snapshot()[0]
     assert counters["operator/imu.received"] == 3
